@@ -176,13 +176,17 @@ _BLANK = {"", "nan", "NaN", "NAN"}
 
 
 def catalog_dir(path=None) -> Path:
-    """The catalog folder: ``path``, else ``$SIZING_CATALOG_DIR``, else the repository's ``catalogs/``."""
+    """The catalog folder: ``path``, else ``$SIZING_CATALOG_DIR``, else the repository's
+    ``catalogs/`` (or, in an installed wheel, the copy shipped as ``sizing/_catalog_data``)."""
     if path is not None:
         return Path(path)
     env = os.environ.get(CATALOG_DIR_ENV)
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[1] / "catalogs"
+    repo = Path(__file__).resolve().parents[1] / "catalogs"
+    if repo.is_dir():
+        return repo
+    return Path(__file__).resolve().parent / "_catalog_data"  # installed wheel
 
 
 def _table_path(table: str, path=None) -> Path:
