@@ -22,6 +22,8 @@ SUBCOMMANDS = {
     "simulate": ("sizing.cli.simulate", "simulate"),
     "identify": ("sizing.cli.simulate", "identify"),
     "run": ("sizing.cli.study", "run"),
+    "report": ("sizing.cli.report", "report"),
+    "reproduce": ("sizing.cli.report", "reproduce"),
 }
 
 
