@@ -450,14 +450,43 @@ def _params(cls, row: pd.Series, overrides: dict):
     return cls(**kw)
 
 
-def get_motor(key: str, path=None):
-    """One motor as :class:`~sizing.components.motor.MotorParams` (floats)."""
+def get_motor(key: str, path=None, calibrate_losses: bool = True):
+    """One motor as :class:`~sizing.components.motor.MotorParams` (floats).
+
+    With ``calibrate_losses`` the share of the no-load loss that heats the motor is
+    set from the datasheet's own nominal point (see :func:`calibrate_loss_heat`).
+    """
     from sizing.components.motor import MotorParams
-    return _params(MotorParams, _lookup(load_motors(path), "key", key, "motor key"), {})
+    motor = _params(MotorParams, _lookup(load_motors(path), "key", key, "motor key"), {})
+    return calibrate_loss_heat(motor) if calibrate_losses else motor
 
 
-def motors_to_params(df: pd.DataFrame):
-    """A batch of motors as one :class:`MotorParams` whose fields are numpy arrays (key: array of str)."""
+def calibrate_loss_heat(motor):
+    """Set ``loss_heat_fraction`` from the datasheet nominal point, where the data allow.
+
+    The two-node model with *all* the no-load loss heating the housing underestimates
+    the datasheet continuous current of fast motors (MM_305015: 1.40 A against 3.68 A),
+    with none of it overestimates (5.42 A). The datasheet nominal current at the nominal
+    speed fixes the share (:func:`sizing.components.motor.calibrated_loss_heat_fraction`);
+    it is a property of the frame and survives :func:`~sizing.components.motor.rewind`.
+    Where I_nom, thermal resistances or the no-load point are missing, the physical
+    default (fraction 1, conservative) stays. Validated out of sample in
+    ``tests/test_motor_calibration.py`` (calibrated on one winding, predicting another).
+    """
+    from sizing.components import motor as motor_model
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fraction = motor_model.calibrated_loss_heat_fraction(motor)
+    fraction = np.where(np.isfinite(fraction), fraction, motor.loss_heat_fraction)
+    if np.ndim(fraction) == 0:
+        fraction = float(fraction)
+    return dataclasses.replace(motor, loss_heat_fraction=fraction)
+
+
+def motors_to_params(df: pd.DataFrame, calibrate_losses: bool = True):
+    """A batch of motors as one :class:`MotorParams` whose fields are numpy arrays (key: array of str).
+
+    ``calibrate_losses``: see :func:`calibrate_loss_heat`.
+    """
     from sizing.components.motor import MotorParams
     kw = {}
     for f in fields(MotorParams):
@@ -467,7 +496,8 @@ def motors_to_params(df: pd.DataFrame):
             raise InputError("motor table lacks a column", key=f.name)
         col = df[f.name]
         kw[f.name] = col.to_numpy(dtype=str) if f.name in ("key", "source") else col.to_numpy(dtype=float)
-    return MotorParams(**kw)
+    motors = MotorParams(**kw)
+    return calibrate_loss_heat(motors) if calibrate_losses else motors
 
 
 def get_drive(name: str, path=None, **overrides):
