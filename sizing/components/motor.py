@@ -330,7 +330,7 @@ def continuous_torque(motor, omega, T_amb=25.0, i_ripple_rms=0.0, R_extra=0.0,
     return np.where(current > 0, np.maximum(torque, 0.0), 0.0)
 
 
-def _step_matrices(motor, i2, omega, T_amb, dt):
+def thermal_step_matrices(motor, i2, omega, T_amb, dt):
     """Augmented 3x3 matrices ``[[A, b], [0, 0]]*dt`` of the two-node network (rises over ambient)."""
     C_w, C_h = thermal_capacitances(motor)
     g_wh, g_ha = 1.0 / np.asarray(motor.Rth_wh), 1.0 / np.asarray(motor.Rth_ha)
@@ -408,7 +408,7 @@ def winding_temperature(motor, t, current, omega, T_amb=25.0, i_ripple_rms=0.0,
     extra_dims = (1,) * candidate_ndim
     i2 = current ** 2 + np.asarray(i_ripple_rms) ** 2
     dt = np.diff(t).reshape((-1,) + extra_dims)
-    M = _step_matrices(motor, i2[:-1], np.abs(omega[:-1]), T_amb, dt)
+    M = thermal_step_matrices(motor, i2[:-1], np.abs(omega[:-1]), T_amb, dt)
     E = expm(M)
     T_amb = np.asarray(T_amb, dtype=float)
     shape = M.shape[1:-2]

@@ -1,0 +1,91 @@
+"""Throughput of the virtual test bench (not a timed test).
+
+A *candidate-step* is one candidate advanced by one 1 ms control period,
+including the RK4 plant sub-steps, the controller update and the on-the-fly
+metrics. Reported for batches of 1, 100, 1000 and 10000 UT-SEA-like
+candidates (parameters perturbed +-20 %, gains by the rule for each), for the
+locked-output force response (full controller) and the free-arm swing
+(position controller), and for the same experiments done per candidate with
+``scipy.integrate.solve_ivp`` (RK45, rtol 1e-6, one call per control period:
+what an engineer would write), measured on a few candidates and extrapolated.
+
+Run:  .venv/bin/python benchmarks/bench_simulation.py [--steps 300] [--batches 1,100,1000,10000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from sizing.bench import experiments as ex
+from sizing.bench.control import design_controller
+from sizing.bench.reference import SolveIvpIntegrator
+from sizing.bench.simulate import simulate
+from sizing.design import load_design, plant_parameters
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def perturbed_batch(n, seed=0):
+    """n UT-SEA-like candidates: spring, sprung mass, rotor inertia, damping, arm inertia +-20 %."""
+    base = plant_parameters(load_design(ROOT / "studies" / "ut_sea.toml"))
+    p = base.take(np.zeros(n, dtype=int))
+    rng = np.random.default_rng(seed)
+
+    def f():
+        return rng.uniform(0.8, 1.2, n)
+    ks = p.k_s * f()
+    return replace(p, k_s=ks, k=2 * ks, F_spring_max=p.F_spring_max * ks / p.k_s, m_x=p.m_x * f(),
+                   m_s=p.m_s * f(), b_k=p.b_k * f(), J_arm=p.J_arm * f())
+
+
+def run(p, c, kind, steps, integrator=None, substeps=4):
+    if kind == "force-response":
+        ref, _, _ = ex.chirp_reference(p, duration=steps * 1e-3)
+        return simulate(p, c, ref, steps, locked=True, controller="full", substeps=substeps, integrator=integrator,
+                        dft_freqs=ex.FRF_FREQS, dft_signals=("F_d", "F_k", "F_o_est"))
+    theta_a = p.theta_c - 0.5 * ex.SWING_ANGLE
+    ref = ex.swing_reference(theta_a, ex.SWING_ANGLE, np.full(p.n, steps * 1e-3), 1e-3)
+    return simulate(p, c, ref, steps, locked=False, controller="position", theta0=theta_a, substeps=substeps,
+                    integrator=integrator)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--batches", default="1,100,1000,10000")
+    ap.add_argument("--ivp-candidates", type=int, default=3)
+    args = ap.parse_args(argv)
+    batches = [int(b) for b in args.batches.split(",")]
+    rows = []
+    for kind in ("force-response", "swing"):
+        # per-candidate solve_ivp loop, measured on a few candidates
+        p = perturbed_batch(args.ivp_candidates, seed=1)
+        c = design_controller(p)
+        t0 = time.perf_counter()
+        for j in range(p.n):
+            run(p.take([j]), c.take([j]), kind, args.steps, integrator=SolveIvpIntegrator("RK45", rtol=1e-6))
+        ivp_rate = p.n * args.steps / (time.perf_counter() - t0)
+        rows.append((kind, "solve_ivp loop", p.n, ivp_rate, 1.0))
+        for n in batches:
+            p = perturbed_batch(n)
+            c = design_controller(p)
+            run(p.take(np.arange(min(n, 10))), c.take(np.arange(min(n, 10))), kind, 5)  # warm-up
+            t0 = time.perf_counter()
+            r = run(p, c, kind, args.steps)
+            dt = time.perf_counter() - t0
+            rate = n * args.steps / dt
+            rows.append((kind, "batch RK4 x4", n, rate, rate / ivp_rate))
+            assert r.ok.mean() > 0.9
+    print(f"{'experiment':<16} {'method':<16} {'batch':>7} {'cand-steps/s':>14} {'vs solve_ivp':>13}")
+    for kind, method, n, rate, speed in rows:
+        print(f"{kind:<16} {method:<16} {n:>7d} {rate:>14.3g} {speed:>12.0f}x")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

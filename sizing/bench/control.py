@@ -1,0 +1,522 @@
+"""Discrete controllers of the bench (1 kHz, bilinear/Tustin) and the rule that designs them.
+
+Force controller (paper Fig. 7 and 9, PHYSICS.md section 8), per sample k::
+
+    r_k   = [P_c^-1 Q_FF] F_d                (inverse-model feedforward; r = F_d for "pid")
+    d_k   = [Q_td P_c^-1] F_k - [Q_td] u_{k-1}   (disturbance observer, one-sample lag on u)
+    u_k   = r_k - d_k                         (reference of the PID loop)
+    e_k   = u_k - F_k
+    i_k   = u_k / (N_bs eta k_t)^ + Kp e_k + Ki sum(e) T + Kd [D] e_k
+    Fo_k  = [P_c^-1 Q_m] F_k                  (output-force estimate, observation only)
+
+``P_c = k/(m s^2 + b s + k)`` (eq. 8) with (m, b) from virtual system
+identification, ``Q(s) = 1/((s/wc)^2 + 1.4142 s/wc + 1)`` (eq. 9), ``D(s) = s/(1 + s/w_f)``.
+
+Position controller (paper Fig. 13)::
+
+    tau_ff = [(J s^2 + B s) Q_p] theta_d          (inverse joint model)
+    tau_fb = J (w_n^2 (Q_p theta_d - theta) + 2 zeta w_n ([s Q_p] theta_d - [s Q_v] theta))
+    d_k    = [(J s^2 + B s) Q_pd] theta - [Q_pd] u_{k-1}   (outer DOB)
+    u_k    = tau_ff + tau_fb - d_k
+    tau    = u_k + m g l cos(theta + phi)            (gravity compensation, eq. 12)
+    F_d    = tau / L(theta)                          (inverse linkage, eq. 10)
+
+``Q_v`` (velocity estimate) has the cut-off w_v (rule: noise cap; paper: max(w_pd, w_d)). The PD feedback ``tau_fb`` is our addition (the DOB with an inverse model alone
+has no restoring action against an initial offset); its gains follow the rule.
+
+Every continuous filter is a biquad discretised by Tustin's map with
+pre-warping at its cut-off, so the cut-off lands exactly. All filters hold one
+set of coefficients per candidate (arrays of shape (n,)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sizing.components import linkage
+
+SQRT2 = 1.4142135623730951
+
+
+# --------------------------------------------------------------------------- filters
+
+
+def tustin_biquad(num, den, T, w_warp=None):
+    """Discretise ``(n2 s^2 + n1 s + n0)/(d2 s^2 + d1 s + d0)`` with Tustin's map.
+
+    Parameters
+    ----------
+    num, den : tuple of 3 numeric
+        Coefficients (s^2, s, 1) [-]; arrays broadcast (one filter per candidate).
+    T : float
+        Sample period [s].
+    w_warp : numeric or None
+        Pre-warping frequency [rad/s]: s = w / tan(w T / 2) (z-1)/(z+1); None: s = 2/T (z-1)/(z+1).
+
+    Returns
+    -------
+    tuple of 5 ndarray
+        (b0, b1, b2, a1, a2) with a0 = 1.
+    """
+    n2, n1, n0 = (np.asarray(v, dtype=float) for v in num)
+    d2, d1, d0 = (np.asarray(v, dtype=float) for v in den)
+    if w_warp is None:
+        K = 2.0 / T
+    else:
+        w = np.asarray(w_warp, dtype=float)
+        K = w / np.tan(0.5 * w * T)
+    K2 = K * K
+    b0 = n2 * K2 + n1 * K + n0
+    b1 = 2.0 * (n0 - n2 * K2)
+    b2 = n2 * K2 - n1 * K + n0
+    a0 = d2 * K2 + d1 * K + d0
+    a1 = 2.0 * (d0 - d2 * K2)
+    a2 = d2 * K2 - d1 * K + d0
+    return b0 / a0, b1 / a0, b2 / a0, a1 / a0, a2 / a0
+
+
+def butterworth_den(wc):
+    """Denominator (s^2, s, 1) of eq. (9), ``(s/wc)^2 + 1.4142 s/wc + 1``."""
+    wc = np.asarray(wc, dtype=float)
+    return (1.0 / wc**2, SQRT2 / wc, np.ones_like(wc))
+
+
+class Biquad:
+    """A batch of biquads, direct form II transposed, one per candidate.
+
+    Parameters
+    ----------
+    coeffs : tuple (b0, b1, b2, a1, a2) of arrays (n,)
+    n : int
+    """
+
+    def __init__(self, coeffs, n):
+        self.b0, self.b1, self.b2, self.a1, self.a2 = (np.broadcast_to(c, (n,)).copy() for c in coeffs)
+        self.z1 = np.zeros(n)
+        self.z2 = np.zeros(n)
+
+    @property
+    def dc_gain(self):
+        """Gain at z = 1."""
+        return (self.b0 + self.b1 + self.b2) / (1.0 + self.a1 + self.a2)
+
+    def reset(self, x0):
+        """Set the state to the steady state for a constant input ``x0``."""
+        x0 = np.asarray(x0, dtype=float)
+        y0 = self.dc_gain * x0
+        self.z2[:] = self.b2 * x0 - self.a2 * y0
+        self.z1[:] = (self.b1 + self.b2) * x0 - (self.a1 + self.a2) * y0
+
+    def step(self, x):
+        """Filter one sample (arrays (n,)); returns the output."""
+        y = self.b0 * x + self.z1
+        self.z1 = self.b1 * x - self.a1 * y + self.z2
+        self.z2 = self.b2 * x - self.a2 * y
+        return y
+
+    def freq_response(self, f, T):
+        """Discrete frequency response at ``f`` [Hz], shape (n, len(f))."""
+        z = np.exp(1j * 2 * np.pi * np.asarray(f)[None, :] * T)
+        zi = 1.0 / z
+        num = self.b0[:, None] + self.b1[:, None] * zi + self.b2[:, None] * zi**2
+        den = 1.0 + self.a1[:, None] * zi + self.a2[:, None] * zi**2
+        return num / den
+
+
+def q_filter(wc, T):
+    """Tustin Q filter of eq. (9) pre-warped at wc [rad/s]."""
+    return tustin_biquad((0.0, 0.0, 1.0), butterworth_den(wc), T, wc)
+
+
+def inverse_pc_q(m, b, k, wc, T):
+    """Tustin ``P_c^-1 Q = (m s^2 + b s + k)/k * Q(s)``."""
+    k = np.asarray(k, dtype=float)
+    return tustin_biquad((m / k, b / k, 1.0), butterworth_den(wc), T, wc)
+
+
+def inverse_joint_q(J, B, wc, T):
+    """Tustin ``(J s^2 + B s) Q(s)``."""
+    J = np.asarray(J, dtype=float)
+    return tustin_biquad((J, B, 0.0 * J), butterworth_den(wc), T, wc)
+
+
+def derivative_q(wc, T):
+    """Tustin ``s Q(s)`` (filtered derivative)."""
+    wc = np.asarray(wc, dtype=float)
+    return tustin_biquad((0.0 * wc, 1.0, 0.0 * wc), butterworth_den(wc), T, wc)
+
+
+# --------------------------------------------------------------------------- parameters
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Nominal model and gains of the bench controllers (arrays (n,)), apart from the true plant.
+
+    Attributes
+    ----------
+    T : control period [s].
+    k_hat : nominal spring stiffness [N/m] (force = k_hat * measured deflection).
+    ff_gain : feedforward gain 1/(N_bs eta k_t) of the nominal drivetrain [A/N].
+    Kp [A/N], Ki [A/(N·s)], Kd [A·s/N] : force PID gains; w_d : derivative filter [rad/s].
+    m_hat [kg], b_hat [N·s/m] : DOB nominal model P_c = k/(m s^2 + b s + k).
+    w_td, w_ff, w_m : force Q cut-offs [rad/s].
+    J_hat [kg·m²], B_hat [N·m·s/rad], mgl_hat [N·m], phi_hat [rad] : nominal joint.
+    b_hat_link, c_hat_link : nominal linkage [m].
+    w_p, w_pd : position Q cut-offs [rad/s]; w_pos, zeta_pos : PD position feedback;
+    w_v : velocity-estimate filter [rad/s]; q_theta : joint count [rad]; F_count : force per count [N].
+    I_lim : current command limit [A]; F_lim : force command limit [N].
+    gains : ``"rule"`` or ``"paper"``.
+    """
+
+    T: float
+    k_hat: np.ndarray
+    ff_gain: np.ndarray
+    Kp: np.ndarray
+    Ki: np.ndarray
+    Kd: np.ndarray
+    w_d: np.ndarray
+    m_hat: np.ndarray
+    b_hat: np.ndarray
+    w_td: np.ndarray
+    w_ff: np.ndarray
+    w_m: np.ndarray
+    J_hat: np.ndarray
+    B_hat: np.ndarray
+    mgl_hat: np.ndarray
+    phi_hat: np.ndarray
+    b_link: np.ndarray
+    c_link: np.ndarray
+    w_p: np.ndarray
+    w_pd: np.ndarray
+    w_pos: np.ndarray
+    zeta_pos: np.ndarray
+    I_lim: np.ndarray
+    F_lim: np.ndarray
+    w_v: np.ndarray
+    q_theta: np.ndarray
+    F_count: np.ndarray
+    gains: str = "rule"
+
+    @property
+    def n(self):
+        return int(self.Kp.shape[0])
+
+    def take(self, index):
+        """Sub-batch."""
+        out = {}
+        for name, v in self.__dict__.items():
+            out[name] = v[index] if isinstance(v, np.ndarray) else v
+        return ControllerParams(**out)
+
+
+@dataclass(frozen=True)
+class GainRule:
+    """The stated rule that derives the controller from a candidate's own nominal model.
+
+    Force PID (P + filtered D, Ki = 0): crossover frequency of the loop gain
+    ``L(s) = k N_bs eta k_t (Kp + Kd D(s)) e^{-s tau} / (m_k s^2 + b_eff s + k)``,
+    ``tau = 1.5 T`` (one-sample computation delay + half-sample hold), placed
+    where the delay costs ``delay_phase`` (``w_x = delay_phase / tau``); Kp and Kd
+    solve ``L(j w_x) = -exp(j pm)`` exactly (two real equations), i.e. the loop
+    has phase margin ``pm`` at ``w_x``. Derivative filter ``w_d = d_filter * 2 pi f_s``.
+
+    Q cut-offs, as fractions of the PID loop's identified resonance
+    ``w_r = sqrt(k/m_hat)`` (sysid), each bounded by ``f_max`` * Nyquist:
+    ``w_ff = ff * w_r``, ``w_m = m * w_r``, ``w_td = min(td * w_r, td_delay / tau)``
+    (DOB robustness to the delay), ``w_p = p * w_r``, ``w_pd = pd * w_r``.
+    Position PD: ``w_pos = pos * w_p``, damping ``zeta_pos``. The outer DOB is also bounded
+    by the force loop's crossover with the arm free, ``w_pd <= pd_free * w_xf``
+    (:func:`free_crossover`): with the output free much of the motor force goes
+    into the reflected rotor mass and the spring-force loop is slower than when locked.
+    Sensor noise caps: the torque the outer DOB (``J w_pd^2 q``) and the PD's
+    velocity term (``2 zeta J w_pos w_v q``) make of one joint-encoder count q,
+    divided by the largest moment arm, may not exceed ``noise_counts`` (DOB) and
+    ``pd_noise_counts`` (PD, one count through ``s Q_v`` peaks at ~0.46 w_v q)
+    force-sensor counts (k times the deflection per count); this bounds w_pd and
+    w_pos (``rule`` gains only; re-applied when a payload changes J).
+    """
+
+    pm_deg: float = 45.0
+    delay_phase_deg: float = 20.0
+    d_filter: float = 0.2
+    ff: float = 1.0
+    m: float = 1.0
+    td: float = 2.0
+    td_delay_deg: float = 30.0
+    p: float = 0.3
+    pd: float = 1.0
+    pos: float = 0.5
+    zeta_pos: float = 0.8
+    f_max: float = 0.5
+    noise_counts: float = 5.0
+    pd_noise_counts: float = 20.0
+    pd_free: float = 2.0
+
+
+def _nominal_common(plant, T):
+    n = plant.n
+    ff_gain = 1.0 / (plant.N_bs * plant.eta_f * plant.k_t)
+    L_max = linkage.max_moment_arm(plant.b, plant.c)
+    return dict(
+        T=T, k_hat=plant.k.copy(), ff_gain=ff_gain, J_hat=plant.J_arm + plant.m_o * L_max**2,
+        B_hat=plant.B_a.copy(), mgl_hat=plant.mgl.copy(), phi_hat=plant.phi.copy(),
+        b_link=plant.b.copy(), c_link=plant.c.copy(), I_lim=plant.I_max.copy(),
+        F_lim=plant.F_spring_max.copy() + 0.0 * n, q_theta=plant.theta_count.copy(),
+        F_count=plant.k * plant.x_count)
+
+
+def force_pid_rule(plant, T, rule=GainRule()):
+    """Kp [A/N], Kd [A·s/N], w_d [rad/s] from the rule (:class:`GainRule`), vectorised.
+
+    Uses the candidate's nominal ``m_k``, ``b_eff``, ``k``, ``N_bs``, ``eta_f``, ``k_t``.
+    """
+    tau = 1.5 * T
+    w = np.deg2rad(rule.delay_phase_deg) / tau
+    pm = np.deg2rad(rule.pm_deg)
+    w_d = rule.d_filter * 2.0 * np.pi / T
+    G = plant.N_bs * plant.eta_f * plant.k_t * plant.k
+    P_den = plant.k - plant.m_k * w**2 + 1j * plant.b_eff * w
+    C = -np.exp(1j * pm) * P_den * np.exp(1j * w * tau) / G
+    D = 1j * w / (1.0 + 1j * w / w_d)
+    Kd = C.imag / D.imag
+    Kd = np.maximum(Kd, 0.0)
+    Kp = np.maximum(C.real - Kd * D.real, 0.0)
+    return Kp, Kd, np.full(plant.n, w_d)
+
+
+def free_crossover(plant, Kp, Kd, w_d, T, w_lo=1.0, w_hi=3000.0, n_grid=400):
+    """Gain-crossover frequency [rad/s] of the spring-force PID loop with the arm free.
+
+    Linearised at the range centre (no gravity, L' terms dropped), the free plant
+    from motor force F to spring deflection x is, from the equations of motion
+    (docs/bench.md), ``x/F = (A22 - L A12)/(A11 A22 - A12^2)`` with
+    ``A11 = m_k s^2 + b_eff s + k``, ``A12 = m_s L s^2 + b_b L s``,
+    ``A22 = (J_arm + (m_o + m_s) L^2) s^2 + (b_b L^2 + B_a) s``. The loop gain is
+    ``k N_bs eta k_t (Kp + Kd D(s)) e^(-1.5 s T) x/F``; returned is the highest
+    frequency on a log grid where |L| crosses 1 (vectorised over candidates).
+    """
+    from sizing.components import linkage as lk
+    w = np.geomspace(w_lo, w_hi, n_grid)[:, None]
+    s = 1j * w
+    L = lk.moment_arm(plant.theta_c, plant.b, plant.c)
+    A11 = plant.m_k * s**2 + plant.b_eff * s + plant.k
+    A12 = plant.m_s * L * s**2 + plant.b_b * L * s
+    A22 = (plant.J_arm + (plant.m_o + plant.m_s) * L**2) * s**2 + (plant.b_b * L**2 + plant.B_a) * s
+    x = (A22 - L * A12) / (A11 * A22 - A12**2)
+    G = plant.N_bs * plant.eta_f * plant.k_t * plant.k
+    mag = np.abs(G * (Kp + Kd * s / (1 + s / w_d)) * x)
+    above = mag >= 1.0
+    idx = np.where(above.any(axis=0), n_grid - 1 - np.argmax(above[::-1], axis=0), 0)
+    return w[idx, 0]
+
+
+def design_controller(plant, T=1e-3, gains="rule", sysid=None, rule=GainRule(), paper=None):
+    """Controller for each candidate: the rule, or the paper's values.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        The candidate's nominal values are taken from here (the bench's controller
+        knows the design, not perturbations applied later to the plant).
+    T : float
+        Control period [s].
+    gains : ``"rule"`` or ``"paper"``.
+    sysid : tuple (m_hat, b_hat) or None
+        DOB nominal model from :func:`sizing.bench.sysid.identify_pid_loop`; None:
+        a provisional model (the PID-only loop does not use it).
+    rule : GainRule
+    paper : sizing.design.PaperGains or None
+
+    Returns
+    -------
+    ControllerParams
+    """
+    from sizing.design import PaperGains
+
+    n = plant.n
+    common = _nominal_common(plant, T)
+    nyq = np.pi / T
+    if gains == "paper":
+        pg = paper or PaperGains()
+        Kp = np.full(n, pg.Kp)
+        Ki = np.full(n, pg.Ki)
+        Kd = np.full(n, pg.Kd)
+        w_d = np.full(n, rule.d_filter * 2.0 * np.pi / T)
+    elif gains == "rule":
+        Kp, Kd, w_d = force_pid_rule(plant, T, rule)
+        Ki = np.zeros(n)
+    else:
+        raise ValueError(f"gains must be 'rule' or 'paper', not {gains!r}")
+    if sysid is None:
+        G = plant.N_bs * plant.eta_f * plant.k_t * Kp
+        m_hat = plant.m_k / (1.0 + G)
+        b_hat = plant.b_eff / (1.0 + G)
+    else:
+        m_hat, b_hat = (np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy() for v in sysid)
+    w_r = np.sqrt(plant.k / m_hat)
+    w_cap = rule.f_max * nyq
+    if gains == "paper":
+        pg = paper or PaperGains()
+        hz = 2 * np.pi
+        w_ff, w_m, w_td = (np.full(n, pg.f_ff * hz), np.full(n, pg.f_m * hz), np.full(n, pg.f_td * hz))
+        w_p, w_pd = np.full(n, pg.f_p * hz), np.full(n, pg.f_pd * hz)
+    else:
+        tau = 1.5 * T
+        w_ff = np.minimum(rule.ff * w_r, w_cap)
+        w_m = np.minimum(rule.m * w_r, w_cap)
+        w_td = np.minimum(np.minimum(rule.td * w_r, np.deg2rad(rule.td_delay_deg) / tau), w_cap)
+        w_p = np.minimum(rule.p * w_r, w_cap)
+        w_xf = free_crossover(plant, Kp, Kd, w_d, T)
+        w_pd = np.minimum(np.minimum(rule.pd * w_r, rule.pd_free * w_xf), w_cap)
+    c = ControllerParams(Kp=Kp, Ki=Ki, Kd=Kd, w_d=w_d, m_hat=m_hat, b_hat=b_hat, w_td=w_td,
+                         w_ff=w_ff, w_m=w_m, w_p=w_p, w_pd=w_pd, w_pos=rule.pos * w_p,
+                         zeta_pos=np.full(n, rule.zeta_pos), gains=gains, w_v=w_d.copy(), **common)
+    return _noise_caps(c, rule, w_pd)
+
+
+def _noise_caps(c, rule, w_pd_uncapped):
+    """Apply the rule's sensor-noise caps to w_pd and w_v (rule gains only)."""
+    L_max = linkage.max_moment_arm(c.b_link, c.c_link)
+    budget = rule.noise_counts * c.F_count * L_max  # [N·m] per joint count
+    if c.gains != "rule":
+        return replace(c, w_v=np.maximum(c.w_pd, c.w_d))
+    w_pd = np.minimum(w_pd_uncapped, np.sqrt(budget / (c.J_hat * c.q_theta)))
+    w_v = np.maximum(w_pd, c.w_d)
+    # PD velocity term: a one-count step through s Q_v peaks at about 0.46 w_v q
+    w_pos_cap = rule.pd_noise_counts / rule.noise_counts * budget / (2 * c.zeta_pos * c.J_hat * c.q_theta * 0.46 * w_v)
+    w_pos = np.minimum(rule.pos * c.w_p, w_pos_cap)
+    return replace(c, w_pd=w_pd, w_v=w_v, w_pos=w_pos)
+
+
+def with_payload_model(ctrl, plant, rule=GainRule()):
+    """The controller's nominal joint updated for a known payload (same plant fields).
+
+    The rule's noise caps are re-applied for the new inertia.
+    """
+    L_max = linkage.max_moment_arm(plant.b, plant.c)
+    c = replace(ctrl, J_hat=plant.J_arm + plant.m_o * L_max**2, mgl_hat=plant.mgl.copy())
+    w_xf = free_crossover(plant, c.Kp, c.Kd, c.w_d, c.T)
+    w_pd0 = np.minimum(np.minimum(rule.pd * np.sqrt(c.k_hat / c.m_hat), rule.pd_free * w_xf),
+                       rule.f_max * np.pi / c.T)
+    return _noise_caps(c, rule, w_pd0) if c.gains == "rule" else c
+
+
+# --------------------------------------------------------------------------- runtime
+
+
+class ForceController:
+    """Discrete force controller for a batch (see module docstring).
+
+    Parameters
+    ----------
+    c : ControllerParams
+    mode : ``"pid"`` (feedforward + PID only) or ``"full"`` (+ DOB and inverse-model feedforward).
+    """
+
+    def __init__(self, c: ControllerParams, mode="full"):
+        if mode not in ("pid", "full"):
+            raise ValueError(mode)
+        self.c, self.mode = c, mode
+        n, T = c.n, c.T
+        self.ff = Biquad(inverse_pc_q(c.m_hat, c.b_hat, c.k_hat, c.w_ff, T), n)
+        self.dob_y = Biquad(inverse_pc_q(c.m_hat, c.b_hat, c.k_hat, c.w_td, T), n)
+        self.dob_u = Biquad(q_filter(c.w_td, T), n)
+        self.obs = Biquad(inverse_pc_q(c.m_hat, c.b_hat, c.k_hat, c.w_m, T), n)
+        wd = c.w_d
+        self.der = Biquad(tustin_biquad((0.0 * wd, 1.0, 0.0 * wd), (0.0 * wd, 1.0 / wd, 1.0), T, None), n)
+        self.integ = np.zeros(n)
+        self.u_prev = np.zeros(n)
+        self.F_o_est = np.zeros(n)
+        self.u = np.zeros(n)
+        self.i_raw = np.zeros(n)
+        self.excess = np.zeros(n)
+
+    def reset(self, F0):
+        """Start at a steady state with spring force and reference ``F0`` [N]."""
+        for f in (self.ff, self.dob_y, self.obs):
+            f.reset(F0)
+        self.dob_u.reset(F0)
+        self.der.reset(0.0)
+        self.u_prev[:] = F0
+        self.integ[:] = 0.0
+
+    def step(self, F_d, F_k):
+        """Current command [A] for desired force F_d [N] and measured spring force F_k [N]."""
+        c = self.c
+        self.F_o_est = self.obs.step(F_k)
+        if self.mode == "full":
+            r = self.ff.step(F_d)
+            d = self.dob_y.step(F_k) - self.dob_u.step(self.u_prev)
+            u = r - d
+        else:
+            u = F_d
+        self.u = u
+        e = u - F_k
+        self.integ += e * c.T
+        i = c.ff_gain * u + c.Kp * e + c.Ki * self.integ + c.Kd * self.der.step(e)
+        self.i_raw = i
+        i_sat = np.clip(i, -c.I_lim, c.I_lim)
+        # anti-windup (back-calculation): the reference the clipped current corresponds to
+        self.excess = (i - i_sat) / (c.ff_gain + c.Kp)
+        self.u_prev = u - self.excess
+        return i_sat
+
+
+class PositionController:
+    """Discrete position controller wrapped around a :class:`ForceController` (see module docstring)."""
+
+    def __init__(self, c: ControllerParams, force: ForceController):
+        self.c, self.force = c, force
+        n, T = c.n, c.T
+        self.ref = Biquad(q_filter(c.w_p, T), n)
+        self.ref_v = Biquad(derivative_q(c.w_p, T), n)
+        self.inv = Biquad(inverse_joint_q(c.J_hat, c.B_hat, c.w_p, T), n)
+        self.meas_v = Biquad(derivative_q(c.w_v, T), n)
+        self.dob_y = Biquad(inverse_joint_q(c.J_hat, c.B_hat, c.w_pd, T), n)
+        self.dob_u = Biquad(q_filter(c.w_pd, T), n)
+        self.u_prev = np.zeros(n)
+        self.F_d = np.zeros(n)
+        self.tau_d = np.zeros(n)
+
+    def gravity_comp(self, theta):
+        """Gravity compensation torque m g l cos(theta + phi) [N·m] (nominal)."""
+        return self.c.mgl_hat * np.cos(theta + self.c.phi_hat)
+
+    def reset(self, theta0, F0):
+        """Steady state at angle theta0 [rad] with spring force F0 [N]."""
+        for f in (self.ref, self.dob_y):
+            f.reset(theta0)
+        self.inv.reset(theta0)
+        self.ref_v.reset(theta0)
+        self.meas_v.reset(theta0)
+        self.dob_u.reset(0.0)
+        self.u_prev[:] = 0.0
+        self.force.reset(F0)
+
+    def step(self, theta_d, theta):
+        """Current command [A] for joint reference theta_d [rad] and measured angle theta [rad]."""
+        c = self.c
+        th_f = self.ref.step(theta_d)
+        self.th_f = th_f
+        thd_f = self.ref_v.step(theta_d)
+        tau_ff = self.inv.step(theta_d)
+        thd_m = self.meas_v.step(theta)
+        tau_fb = c.J_hat * (c.w_pos**2 * (th_f - theta) + 2.0 * c.zeta_pos * c.w_pos * (thd_f - thd_m))
+        d = self.dob_y.step(theta) - self.dob_u.step(self.u_prev)
+        u = tau_ff + tau_fb - d
+        tau_g = self.gravity_comp(theta)
+        tau = u + tau_g
+        L = linkage.moment_arm(theta, c.b_link, c.c_link)
+        self.tau_d = tau
+        self.F_d = np.clip(tau / L, -c.F_lim, c.F_lim)
+        i = self.force.step(self.F_d, self._F_k)
+        # anti-windup: the outer DOB sees the torque the force loop can deliver
+        self.u_prev = (self.F_d - self.force.excess) * L - tau_g
+        return i
+
+    def set_measured_force(self, F_k):
+        """Measured spring force for the inner loop [N] (set before :meth:`step`)."""
+        self._F_k = F_k

@@ -1,0 +1,659 @@
+"""The bench experiments (UT_SEA.md "Virtual test bench"), each over a batch of candidates.
+
+Every experiment takes a :class:`~sizing.design.PlantParams` batch (and the
+controllers it needs), returns a dict of metric arrays of shape (n,) (plus
+``ok``/``reason``), and traces when ``traces=True``. :func:`verify` chains
+them for the sizing study.
+
+Settings that the paper does not give are module constants, each labelled
+[assumption].
+"""
+
+from __future__ import annotations
+
+import math
+import numpy as np
+
+from sizing.bench import sysid as sid
+from sizing.bench.control import GainRule, design_controller, with_payload_model
+from sizing.bench.simulate import LIMITS, simulate
+from sizing.components import ballscrew, linkage, motor as motor_mod
+
+#: Chirp for the locked-output tests [assumption]: 1-100 Hz exponential, 6 s, then 0.3 s of rest.
+CHIRP_F0, CHIRP_F1, CHIRP_DURATION, CHIRP_TAIL = 1.0, 100.0, 6.0, 0.3
+#: Chirp amplitude as a fraction of the continuous force k_t I_nom N_bs eta [assumption].
+CHIRP_FRACTION = 0.05
+#: Frequencies of the computed response [Hz] (inside the chirp's band).
+FRF_FREQS = np.geomspace(1.2, 90.0, 48)
+#: Frequencies used by the P_c fit [Hz] (up to well past the PID-loop resonance).
+FIT_FMAX = 90.0
+#: Low-frequency band for the tracking error [Hz].
+LOW_BAND = (1.2, 3.0)
+
+#: Fast swing [paper]: 60 deg and back; our search settings [assumption].
+SWING_ANGLE = math.radians(60.0)
+SWING_T_MIN, SWING_T_MAX, SWING_ITER, SWING_SETTLE = 0.06, 3.0, 9, 0.15
+#: Tracking tolerance (error against the controller's Q_p-filtered reference) and
+#: the share of the swing that must be covered [assumption].
+SWING_TRACK_TOL = math.radians(3.0)
+SWING_COVER = 0.9
+
+#: High-power lift [paper]: 4.5 kg at 0.23 m; lower over 60 deg in 1 s, raise fast [assumption].
+LIFT_MASS, LIFT_RADIUS, LIFT_T_DOWN, LIFT_PAUSE = 4.5, 0.23, 1.0, 0.2
+#: Efficiency test [paper]: 9 kg at 0.23 m [radius: assumption]; +-30 deg sine at 1 Hz, 3 periods [assumption].
+EFF_MASS, EFF_RADIUS, EFF_AMPLITUDE, EFF_FREQ, EFF_PERIODS = 9.0, 0.23, math.radians(30.0), 1.0, 3
+#: Share of a test spent in current saturation above which the loop is said to limit-cycle [assumption].
+LIMIT_CYCLE_SHARE = 0.3
+#: Static safety factor required of the screw against its static rating [assumption].
+SCREW_S0 = 1.5
+
+
+def _res(result, **extra):
+    out = dict(result.metrics)
+    out["ok"] = result.ok.copy()
+    out["reason"] = result.reason.copy()
+    out.update(extra)
+    return out
+
+
+def continuous_force(plant):
+    """Continuous actuator force k_t I_nom N_bs eta_f [N] (catalog continuous current)."""
+    return plant.k_t * plant.motor.I_nom * plant.N_bs * plant.eta_f
+
+
+def chirp_reference(plant, T=1e-3, amplitude=None, f0=CHIRP_F0, f1=CHIRP_F1, duration=CHIRP_DURATION):
+    """F_d(k) for the locked-output chirp; returns (callable, n_steps, amplitude)."""
+    A = CHIRP_FRACTION * continuous_force(plant) if amplitude is None else np.broadcast_to(amplitude, (plant.n,))
+    steps = int(round((duration + CHIRP_TAIL) / T))
+    unit = sid.exp_chirp(np.arange(steps) * T, f0, f1, duration)
+
+    def ref(k):
+        return A * unit[k]
+    return ref, steps, A
+
+
+def locked_response(plant, ctrl, mode, *, substeps=4, traces=False, freqs=FRF_FREQS, chirp=None, integrator=None):
+    """Locked-output chirp of one controller; frequency responses F_k/F_d and F_o_est/F_d.
+
+    Returns
+    -------
+    dict with ``H`` (n, K) complex, ``H_o`` (n, K), ``freqs``, the simulation metrics, ``ok``, ``reason``.
+    """
+    ref, steps, A = chirp_reference(plant, ctrl.T, **(chirp or {}))
+    r = simulate(plant, ctrl, ref, steps, locked=True, controller=mode, substeps=substeps,
+                 record=traces, dft_freqs=freqs, dft_signals=("F_d", "F_k", "F_o_est"), integrator=integrator)
+    U = r.dft["F_d"].T
+    out = _res(r)
+    out["H"] = r.dft["F_k"].T / U
+    out["H_o"] = r.dft["F_o_est"].T / U
+    out["freqs"] = np.asarray(freqs)
+    out["amplitude"] = A
+    if traces:
+        out["traces"] = r.traces
+    return out
+
+
+def identify_pid_loop(plant, ctrl_pid, *, substeps=4, traces=False, chirp=None, freqs=FRF_FREQS, integrator=None):
+    """Virtual system identification: chirp the candidate's PID loop, fit P_c (eq. 8), k known.
+
+    Returns
+    -------
+    dict: ``m_hat`` [kg], ``b_hat`` [N·s/m], ``fit_residual`` [-], ``pid_resonance_hz``,
+    ``pid_peak_db``, the response and simulation metrics.
+    """
+    res = locked_response(plant, ctrl_pid, "pid", substeps=substeps, traces=traces, chirp=chirp, freqs=freqs,
+                          integrator=integrator)
+    f = res["freqs"]
+    use = f <= FIT_FMAX
+    H = res["H"]
+    H_fit_in = np.where(np.isfinite(H), H, 1.0)
+    fit = sid.fit_msd(f[use], H_fit_in[:, use], k=plant.k)
+    bad = ~(np.isfinite(fit.m) & (fit.m > 0) & np.isfinite(fit.b))
+    res["m_hat"] = np.where(bad, np.nan, fit.m)
+    res["b_hat"] = np.where(bad, np.nan, fit.b)
+    res["fit_residual"] = fit.residual
+    res["fit_f_n_hz"] = fit.f_n
+    res["fit_zeta"] = fit.zeta
+    mag = np.abs(H)
+    j = np.argmax(mag, axis=1)
+    res["pid_resonance_hz"] = f[j]
+    res["pid_peak_db"] = 20 * np.log10(mag.max(axis=1))
+    lo = (f >= LOW_BAND[0]) & (f <= LOW_BAND[1])
+    res["pid_lowfreq_error"] = np.mean(np.abs(1.0 - np.abs(H[:, lo])), axis=1)
+    res["pid_lowfreq_phase_deg"] = np.mean(np.degrees(np.angle(H[:, lo])), axis=1)
+    res["ok"] = res["ok"] & ~bad
+    res["reason"] = np.where(bad & (res["reason"] == ""), "system identification failed", res["reason"])
+    return res
+
+
+def controllers(plant, gains="rule", *, substeps=4, rule=GainRule(), paper=None, T=1e-3, chirp=None):
+    """Controller design for each candidate: PID by the rule (or paper), then sysid, then the DOB model.
+
+    Returns
+    -------
+    (ctrl_pid, ctrl_full, sysid_result)
+    """
+    c0 = design_controller(plant, T, gains=gains, rule=rule, paper=paper)
+    ident = identify_pid_loop(plant, c0, substeps=substeps, chirp=chirp)
+    m_hat = np.where(np.isfinite(ident["m_hat"]), ident["m_hat"], c0.m_hat)
+    b_hat = np.where(np.isfinite(ident["b_hat"]), ident["b_hat"], c0.b_hat)
+    c1 = design_controller(plant, T, gains=gains, sysid=(m_hat, np.maximum(b_hat, 0.0)), rule=rule, paper=paper)
+    return c0, c1, ident
+
+
+def force_response(plant, ctrl_pid, ctrl_full, *, substeps=4, traces=False, ident=None, chirp=None,
+                   integrator=None):
+    """Locked-output force response, PID only and full controller (paper Fig. 7, 9, 11).
+
+    Metrics (n,): ``pid_resonance_hz``, ``pid_peak_db``, ``pid_lowfreq_error`` (mean gain
+    error ``||H| - 1|`` over 1.2-3 Hz) [-], ``pid_lowfreq_phase_deg``,
+    ``full_bandwidth_hz`` (-3 dB of |F_k/F_d|), ``full_peak_db``, ``full_lowfreq_error``,
+    ``error_reduction_db`` = 20 log10(pid/full low-frequency error),
+    ``fo_est_dip_db`` (min |F_o_est/F_d| up to the bandwidth), peak spring force and current of each.
+    """
+    pid = ident if ident is not None else identify_pid_loop(plant, ctrl_pid, substeps=substeps, chirp=chirp,
+                                                            integrator=integrator)
+    full = locked_response(plant, ctrl_full, "full", substeps=substeps, traces=traces, chirp=chirp,
+                           integrator=integrator)
+    f = full["freqs"]
+    lo = (f >= LOW_BAND[0]) & (f <= LOW_BAND[1])
+    Hf = full["H"]
+    out = {"freqs": f, "H_pid": pid["H"], "H_full": Hf, "H_o_full": full["H_o"], "H_o_pid": pid["H_o"]}
+    out["pid_resonance_hz"] = pid["pid_resonance_hz"]
+    out["pid_peak_db"] = pid["pid_peak_db"]
+    out["pid_lowfreq_error"] = pid["pid_lowfreq_error"]
+    bw = sid.bandwidth_hz(f, Hf)
+    out["full_bandwidth_hz"] = bw
+    out["full_bandwidth_above_range"] = np.isnan(bw)
+    out["full_peak_db"] = 20 * np.log10(np.abs(Hf).max(axis=1))
+    out["pid_lowfreq_phase_deg"] = pid["pid_lowfreq_phase_deg"]
+    out["full_lowfreq_error"] = np.mean(np.abs(1.0 - np.abs(Hf[:, lo])), axis=1)
+    out["full_lowfreq_phase_deg"] = np.mean(np.degrees(np.angle(Hf[:, lo])), axis=1)
+    out["error_reduction_db"] = 20 * np.log10(out["pid_lowfreq_error"] / out["full_lowfreq_error"])
+    upto = f[None, :] <= np.where(np.isnan(bw), f[-1], bw)[:, None]
+    out["fo_est_dip_db"] = np.min(np.where(upto, 20 * np.log10(np.abs(full["H_o"])), np.inf), axis=1)
+    for tag, r in (("pid", pid), ("full", full)):
+        out[f"{tag}_peak_spring_force"] = r["peak_spring_force"]
+        out[f"{tag}_peak_current"] = r["peak_current"]
+    out["ok"] = pid["ok"] & full["ok"]
+    out["reason"] = np.where(pid["reason"] != "", pid["reason"], full["reason"])
+    if traces:
+        out["traces_full"] = full["traces"]
+    return out
+
+
+# --------------------------------------------------------------------------- position experiments
+
+
+def quintic(tau):
+    """Minimum-jerk fifth-order blend s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5, tau clipped to [0, 1]."""
+    tau = np.clip(tau, 0.0, 1.0)
+    return tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
+
+
+def swing_reference(theta_a, amplitude, duration, T=1e-3):
+    """theta_d(k): quintic from theta_a over ``amplitude`` in duration/2, back in duration/2, then hold."""
+    half = 0.5 * np.asarray(duration, dtype=float)
+
+    def ref(k):
+        t = k * T
+        return theta_a + amplitude * (quintic(t / half) - quintic((t - half) / half))
+    return ref
+
+
+def _swing_run(plant, ctrl, duration, *, substeps, traces=False, theta_a=None, integrator=None):
+    theta_a = plant.theta_c - 0.5 * SWING_ANGLE if theta_a is None else theta_a
+    steps = int(np.ceil((np.max(duration) + SWING_SETTLE) / ctrl.T))
+    r = simulate(plant, ctrl, swing_reference(theta_a, SWING_ANGLE, duration, ctrl.T), steps, locked=False,
+                 controller="position", theta0=theta_a, substeps=substeps, record=traces,
+                 track_tol=np.full(plant.n, SWING_TRACK_TOL), integrator=integrator)
+    cover = (r.metrics["max_theta"] - theta_a) >= SWING_COVER * SWING_ANGLE
+    return r, cover
+
+
+#: Limits that make a swing (or lift) duration infeasible; current/voltage saturation is allowed.
+HARD_LIMITS = ("motor_speed", "screw_speed", "spring", "screw_load", "tracking")
+
+
+def _feasible(r, cover):
+    m = r.metrics
+    bad = np.zeros(r.ok.shape, dtype=bool)
+    for name in HARD_LIMITS:
+        bad |= np.isfinite(m[f"t_first_{name}"])
+    return r.ok & cover & ~bad
+
+
+def binding_limit(metrics, cover=None):
+    """Name of the limit reached first (array of str); tracking failures name the saturation behind them."""
+    names = np.array(LIMITS + ("coverage", "none"), dtype=object)
+    t = np.stack([metrics[f"t_first_{k}"] for k in LIMITS] + [
+        np.where(cover, np.inf, 1e9) if cover is not None else np.full(metrics["t_first_current"].shape, np.inf),
+        np.full(metrics["t_first_current"].shape, 1e10)])
+    hard = np.stack([np.isfinite(metrics[f"t_first_{k}"]) if k in HARD_LIMITS else np.zeros_like(t[0], dtype=bool)
+                     for k in LIMITS] + [~cover if cover is not None else np.zeros_like(t[0], dtype=bool),
+                                          np.zeros_like(t[0], dtype=bool)])
+    # the first hard limit broken, or else the first saturation reached
+    t_hard = np.where(hard, t, np.inf)
+    first_hard = np.argmin(t_hard, axis=0)
+    any_hard = np.isfinite(t_hard.min(axis=0))
+    first_any = np.argmin(t, axis=0)
+    out = np.where(any_hard, names[first_hard], names[first_any]).astype(object)
+    sat_before = np.minimum(metrics["t_first_current"], metrics["t_first_voltage"])
+    tracking = out == "tracking"
+    label = np.where(metrics["t_first_current"] <= metrics["t_first_voltage"], "tracking (current-limited)",
+                     "tracking (voltage-limited)")
+    out = np.where(tracking & np.isfinite(sat_before) & (sat_before <= metrics["t_first_tracking"]), label, out)
+    out = np.where(out == "none", "", out)
+    return out
+
+
+def shortest_feasible(plant, ctrl, run, *, t_min, t_max, iterations, substeps):
+    """Bisection (log scale) on a duration, all candidates stepping together.
+
+    ``run(plant, ctrl, durations) -> (SimResult, cover)``. Returns
+    ``(t_best, result_at_best, binding_at_lo, feasible_at_max)``; t_best is nan
+    where even t_max fails.
+    """
+    n = plant.n
+    lo = np.full(n, t_min)
+    hi = np.full(n, t_max)
+    r_hi, c_hi = run(plant, ctrl, hi)
+    ok_max = _feasible(r_hi, c_hi)
+    r_lo, c_lo = run(plant, ctrl, lo)
+    ok_min = _feasible(r_lo, c_lo)
+    hi = np.where(ok_min, lo, hi)
+    bind = binding_limit(r_lo.metrics, c_lo)
+    for _ in range(iterations):
+        mid = np.sqrt(lo * hi)
+        r, c = run(plant, ctrl, mid)
+        ok = _feasible(r, c)
+        active = ok_max & ~ok_min
+        b = binding_limit(r.metrics, c)
+        bind = np.where(active & ~ok, b, bind)
+        hi = np.where(active & ok, mid, hi)
+        lo = np.where(active & ~ok, mid, lo)
+    best = np.where(ok_max, hi, np.nan)
+    r_best, c_best = run(plant, ctrl, np.where(ok_max, hi, t_max))
+    return best, r_best, c_best, bind, ok_max
+
+
+def swing(plant, ctrl, *, substeps=4, traces=False, iterations=SWING_ITER):
+    """Fast swing: shortest 60-deg-and-back quintic the candidate tracks within its limits (paper Fig. 14).
+
+    Metrics: ``swing_duration`` [s] (nan = not even at the longest), ``swing_binding``
+    (the limit that stops a shorter swing), ``swing_peak_joint_speed`` [rad/s],
+    ``swing_peak_motor_speed`` [rad/s], ``swing_tracking_error`` [rad] (vs the Q_p-filtered
+    reference), ``swing_raw_tracking_error`` [rad] (vs the spline), peak current, voltage use,
+    spring force, output power at the shortest duration.
+    """
+    run = lambda p, c, d: _swing_run(p, c, d, substeps=substeps)  # noqa: E731
+    best, r, cover, bind, ok_max = shortest_feasible(plant, ctrl, run, t_min=SWING_T_MIN, t_max=SWING_T_MAX,
+                                                     iterations=iterations, substeps=substeps)
+    m = r.metrics
+    out = {"swing_duration": best, "swing_binding": bind,
+           "swing_peak_joint_speed": m["peak_theta_dot"], "swing_peak_motor_speed": m["peak_omega_m"],
+           "swing_tracking_error": m["peak_tracking_error"], "swing_raw_tracking_error": m["peak_raw_tracking_error"],
+           "swing_peak_current": m["peak_current"], "swing_peak_voltage_use": m["peak_v_use"],
+           "swing_peak_spring_force": m["peak_spring_force"], "swing_peak_output_power": m["peak_P_out"],
+           "swing_peak_winding_temperature": m["peak_winding_temperature"],
+           "swing_current_saturated_s": m["t_current_sat"], "swing_voltage_saturated_s": m["t_voltage_sat"],
+           "ok": r.ok & ok_max,
+           "reason": np.where(r.reason != "", r.reason, np.where(ok_max, "", "swing: no feasible duration up to "
+                                                                 f"{SWING_T_MAX:g} s"))}
+    if traces:
+        rt, _ = _swing_run(plant, ctrl, np.where(ok_max, best, SWING_T_MAX), substeps=substeps, traces=True)
+        out["traces"] = rt.traces
+    return out
+
+
+def swing_at(plant, ctrl, duration, *, substeps=4, traces=False, integrator=None):
+    """The swing at a given duration [s] (no search): metrics, ``feasible``, ``binding``."""
+    r, cover = _swing_run(plant, ctrl, np.broadcast_to(np.asarray(duration, dtype=float), (plant.n,)),
+                          substeps=substeps, traces=traces, integrator=integrator)
+    out = _res(r, feasible=_feasible(r, cover), binding=binding_limit(r.metrics, cover))
+    if traces:
+        out["traces"] = r.traces
+    return out
+
+
+def lift_at(plant, ctrl, t_up, *, substeps=4, traces=False, integrator=None):
+    """The lift (payload added here) at a given raise duration [s] (no search)."""
+    p = plant.with_payload(LIFT_MASS, LIFT_RADIUS)
+    c = with_payload_model(ctrl, p)
+    r, cover = _lift_run(p, c, np.broadcast_to(np.asarray(t_up, dtype=float), (plant.n,)), substeps=substeps,
+                         traces=traces, integrator=integrator)
+    out = _res(r, feasible=_feasible(r, cover), binding=binding_limit(r.metrics, cover))
+    if traces:
+        out["traces"] = r.traces
+    return out
+
+
+def lift_reference(theta_top, amplitude, t_down, pause, t_up, T=1e-3):
+    """theta_d(k): lower from theta_top by ``amplitude`` in t_down, pause, raise back in t_up (quintics)."""
+    t_up = np.asarray(t_up, dtype=float)
+
+    def ref(k):
+        t = k * T
+        return theta_top - amplitude * (quintic(t / t_down) - quintic((t - t_down - pause) / t_up))
+    return ref
+
+
+def _lift_run(plant, ctrl, t_up, *, substeps, traces=False, integrator=None):
+    theta_top = plant.theta_c + 0.5 * SWING_ANGLE
+    steps = int(np.ceil((LIFT_T_DOWN + LIFT_PAUSE + np.max(t_up) + SWING_SETTLE) / ctrl.T))
+    r = simulate(plant, ctrl, lift_reference(theta_top, SWING_ANGLE, LIFT_T_DOWN, LIFT_PAUSE, t_up, ctrl.T),
+                 steps, locked=False, controller="position", theta0=theta_top, substeps=substeps,
+                 record=traces, track_tol=np.full(plant.n, SWING_TRACK_TOL), integrator=integrator)
+    cover = (theta_top - r.metrics["min_theta"]) >= SWING_COVER * SWING_ANGLE
+    return r, cover
+
+
+def lift(plant, ctrl, *, substeps=4, traces=False, iterations=SWING_ITER - 2):
+    """High-power lift: 4.5 kg at 0.23 m, lower slowly, raise fast against gravity (paper Fig. 15).
+
+    The raise duration is searched like the swing. Metrics: ``lift_raise_duration`` [s],
+    ``lift_peak_output_power`` [W] (joint torque x joint speed), ``lift_peak_motor_power`` [W]
+    (k_t i x motor speed), ``lift_power_to_weight`` [W/kg], tracking errors [rad], peak force error [N].
+    """
+    p = plant.with_payload(LIFT_MASS, LIFT_RADIUS)
+    c = with_payload_model(ctrl, p)
+    run = lambda pp, cc, d: _lift_run(pp, cc, d, substeps=substeps)  # noqa: E731
+    best, r, cover, bind, ok_max = shortest_feasible(p, c, run, t_min=0.08, t_max=SWING_T_MAX,
+                                                     iterations=iterations, substeps=substeps)
+    m = r.metrics
+    out = {"lift_raise_duration": best, "lift_binding": bind, "lift_peak_output_power": m["peak_P_out"],
+           "lift_peak_motor_power": m["peak_P_m"], "lift_power_to_weight": m["peak_P_out"] / plant.mass,
+           "lift_tracking_error": m["peak_tracking_error"], "lift_raw_tracking_error": m["peak_raw_tracking_error"],
+           "lift_peak_force_error": m["peak_force_error"], "lift_peak_current": m["peak_current"],
+           "lift_peak_joint_speed": m["peak_theta_dot"], "lift_peak_motor_speed": m["peak_omega_m"],
+           "lift_peak_spring_force": m["peak_spring_force"], "lift_peak_voltage_use": m["peak_v_use"],
+           "lift_peak_winding_temperature": m["peak_winding_temperature"],
+           "ok": r.ok & ok_max,
+           "reason": np.where(r.reason != "", r.reason, np.where(ok_max, "", "lift: no feasible raise duration"))}
+    if traces:
+        rt, _ = _lift_run(p, c, np.where(ok_max, best, SWING_T_MAX), substeps=substeps, traces=True)
+        out["traces"] = rt.traces
+    return out
+
+
+def efficiency(plant, ctrl, *, substeps=4, traces=False, periods=EFF_PERIODS, skip=1.0, integrator=None):
+    """Efficiency test: 9 kg on the arm, sinusoidal reference (paper Fig. 16).
+
+    Forward phases: the reference raises the arm (motor -> arm); backward: it
+    lowers it. As the paper did, a fourth-order polynomial in time is fitted to
+    motor power (k_t i omega_m) and to arm power (joint torque x joint speed) over
+    each phase; forward efficiency = peak fitted arm power / peak fitted motor
+    power in raising phases, backward = peak |motor| / peak |arm| in lowering
+    phases (mean over the phases after the first period). Energy-based figures:
+    integral ratios over the same phases.
+    """
+    p = plant.with_payload(EFF_MASS, EFF_RADIUS)
+    c = with_payload_model(ctrl, p)
+    T = c.T
+    steps = int(round(periods / EFF_FREQ / T))
+    th0 = p.theta_c - EFF_AMPLITUDE
+
+    def ref(k):  # starts at rest at the bottom: theta_c - A cos(2 pi f t)
+        return p.theta_c - EFF_AMPLITUDE * np.cos(2 * np.pi * EFF_FREQ * k * T)
+    r = simulate(p, c, ref, steps, locked=False, controller="position", theta0=th0, substeps=substeps,
+                 record=(("P_m", "P_out", "theta", "ref", "tau_j", "omega_m", "i", "F_d", "F_k") if traces
+                         else ("P_m", "P_out")), integrator=integrator)
+    tr = r.traces
+    t = np.arange(steps) * T
+    half = 0.5 / EFF_FREQ
+    fwd_peaks_m, fwd_peaks_a, bwd_peaks_m, bwd_peaks_a = [], [], [], []
+    Ef = [0.0, 0.0]
+    Eb = [0.0, 0.0]
+    # phases between the reference's turning points (t = j/2f); raising when sin(2 pi f t) > 0;
+    # the first ``skip`` periods are left out (start-up)
+    edges = np.arange(skip / EFF_FREQ, steps * T + 1e-9, half)
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (t >= a) & (t < b)
+        if sel.sum() < 10:
+            continue
+        tt = t[sel] - 0.5 * (a + b)
+        raising = np.sin(2 * np.pi * EFF_FREQ * 0.5 * (a + b)) > 0
+        cm = np.polyfit(tt, tr["P_m"][sel], 4)
+        ca = np.polyfit(tt, tr["P_out"][sel], 4)
+        V = np.vander(np.linspace(tt[0], tt[-1], 200), 5)
+        fm = V @ cm  # (200, n) fitted motor power
+        fa = V @ ca
+        Em = tr["P_m"][sel].sum(axis=0) * T
+        Ea = tr["P_out"][sel].sum(axis=0) * T
+        if raising:
+            fwd_peaks_m.append(fm.max(axis=0))
+            fwd_peaks_a.append(fa.max(axis=0))
+            Ef[0] = Ef[0] + Ea
+            Ef[1] = Ef[1] + Em
+        else:
+            bwd_peaks_m.append(-fm.min(axis=0))
+            bwd_peaks_a.append(-fa.min(axis=0))
+            Eb[0] = Eb[0] + Em
+            Eb[1] = Eb[1] + Ea
+    eta_f = np.mean(np.array(fwd_peaks_a) / np.array(fwd_peaks_m), axis=0)
+    eta_b = np.mean(np.array(bwd_peaks_m) / np.array(bwd_peaks_a), axis=0)
+    # energy-based: samples (after the skipped start) where motor and arm power have the same sign
+    after = t >= skip / EFF_FREQ
+    Pm, Pa = tr["P_m"][after], tr["P_out"][after]
+    fw = (Pm > 0) & (Pa > 0)
+    bw = (Pm < 0) & (Pa < 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        e_fw = np.where(fw, Pa, 0).sum(axis=0) / np.where(fw, Pm, 0).sum(axis=0)
+        e_bw = np.where(bw, Pm, 0).sum(axis=0) / np.where(bw, Pa, 0).sum(axis=0)
+    out = {"eff_forward": eta_f, "eff_backward": eta_b, "eff_forward_energy": e_fw,
+           "eff_backward_energy": e_bw, "eff_forward_phase_energy": Ef[0] / Ef[1],
+           "eff_backward_phase_energy": Eb[0] / Eb[1], "eff_peak_motor_power": r.metrics["peak_P_m"],
+           "eff_peak_output_power": r.metrics["peak_P_out"], "eff_tracking_error": r.metrics["peak_tracking_error"],
+           "eff_peak_current": r.metrics["peak_current"],
+           "eff_peak_winding_temperature": r.metrics["peak_winding_temperature"],
+           "eff_drivetrain_forward": p.eta_f, "eff_drivetrain_backward": p.eta_b,
+           "eff_current_saturated_s": r.metrics["t_current_sat"]}
+    cycling = r.metrics["t_current_sat"] > LIMIT_CYCLE_SHARE * steps * T
+    out["ok"] = r.ok & ~cycling
+    out["reason"] = np.where(r.reason != "", r.reason,
+                             np.where(cycling, f"limit cycle: current saturated over {LIMIT_CYCLE_SHARE:.0%} "
+                                               "of the test", ""))
+    if traces:
+        out["traces"] = tr
+    return out
+
+
+def spec(plant, requirements=None, n_angles=91):
+    """Spec check: peak joint torque and joint speed over the required range, within the limits.
+
+    Quasi-static envelope (not a simulation). Over ``n_angles`` angles of the
+    range centred on the linkage's best angle:
+
+    - torque: ``L(theta) min(N_bs eta_f (k_t I_drive - tau_c), F_spring_max, C0a/s0)``
+      >= peak torque, with ``I_drive`` the drive current allowed for ``torque_hold``
+      (:func:`sizing.components.drive.current_limit` step model);
+    - thermal: winding temperature after holding the worst-angle torque current
+      for ``torque_hold`` (:func:`sizing.components.motor.winding_temperature`) <= T_w_max;
+    - speed: motor speed ``N_bs L(theta) omega_req`` within the mechanical limit,
+      the screw's DN limit and the voltage line ``(m V_bus - R i_loss)/k_e``.
+
+    Returns dict of arrays: ``spec_ok``, ``spec_torque_min`` [N·m], ``spec_speed_max`` [rad/s]
+    (joint speed reachable at every angle), ``spec_torque_current`` [A],
+    ``spec_winding_temperature`` [°C], ``spec_binding`` (str).
+    """
+    from sizing.design import Requirements
+
+    req = requirements or Requirements()
+    p = plant
+    th = p.theta_c[:, None] + np.linspace(-0.5, 0.5, n_angles)[None, :] * np.asarray(req.range)
+    L = linkage.moment_arm(th, p.b[:, None], p.c[:, None])
+    I_drive = np.where(req.torque_hold <= p.t_peak, p.I_max, p.I_cont)
+    F_motor = p.N_bs * p.eta_f * (p.k_t * I_drive - p.tau_c)
+    F_screw = p.C0a / SCREW_S0
+    F_cap = np.minimum(np.minimum(F_motor, p.F_spring_max), F_screw)
+    tau_avail = L * F_cap[:, None]
+    tau_min = tau_avail.min(axis=1)
+    # current needed at the worst angle
+    F_need = req.peak_torque / L.min(axis=1)
+    I_need = (F_need / (p.N_bs * p.eta_f) + p.tau_c) / p.k_t
+    tt = np.array([0.0, req.torque_hold])
+    T_w = motor_mod.winding_temperature(p.motor, tt, np.vstack([I_need, I_need]), 0.0)[-1]
+    # speed
+    omega_volt = (p.m_max * p.V_bus - p.R * (p.tau_c / p.k_t)) / p.k_t
+    omega_dn = ballscrew.max_speed_from_dn(p.d_screw, p.dn_limit) * p.N_p
+    omega_cap = np.minimum(np.minimum(p.omega_max, omega_dn), omega_volt)
+    speed_max = omega_cap / (p.N_bs * L.max(axis=1))
+    names = np.array(["motor current", "spring", "screw static load", "thermal", "motor speed", "screw speed",
+                      "voltage"], dtype=object)
+    fails = np.stack([
+        (F_motor < F_need) & (F_motor <= np.minimum(p.F_spring_max, F_screw)),
+        (p.F_spring_max < F_need) & (p.F_spring_max <= np.minimum(F_motor, F_screw)),
+        (F_screw < F_need) & (F_screw <= np.minimum(F_motor, p.F_spring_max)),
+        T_w > p.motor.T_w_max,
+        (speed_max < req.peak_speed) & (omega_cap == p.omega_max),
+        (speed_max < req.peak_speed) & (omega_cap == omega_dn),
+        (speed_max < req.peak_speed) & (omega_cap == omega_volt)])
+    torque_ok = tau_min >= req.peak_torque
+    ok = torque_ok & (T_w <= p.motor.T_w_max) & (speed_max >= req.peak_speed) & (I_need <= I_drive)
+    binding = np.where(fails.any(axis=0), names[np.argmax(fails, axis=0)], "")
+    return {"spec_ok": ok, "spec_torque_min": tau_min, "spec_torque_ok": torque_ok,
+            "spec_speed_max": speed_max, "spec_speed_ok": speed_max >= req.peak_speed,
+            "spec_torque_current": I_need, "spec_winding_temperature": T_w, "spec_binding": binding,
+            "ok": np.ones(p.n, dtype=bool), "reason": np.array([""] * p.n, dtype=object)}
+
+
+# --------------------------------------------------------------------------- pipeline
+
+
+def verify(plant, requirements=None, *, gains="rule", experiments=("sysid", "force-response", "swing", "lift",
+                                                                   "spec"),
+           substeps=4, rule=GainRule(), paper=None, chunk=2000, T=1e-3, chirp=None):
+    """Closed-loop verification of a batch for the sizing study.
+
+    Steps: controller by the rule (``gains``), virtual sysid of each candidate's
+    PID loop, DOB model from it, then the requested experiments.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        The batch (see :func:`sizing.design.plant_from_components`).
+    requirements : sizing.design.Requirements or None
+    gains : ``"rule"`` or ``"paper"``.
+    experiments : sequence of names (``sysid`` always runs when any closed-loop experiment does).
+    chunk : int
+        Candidates simulated together (memory bound).
+    chirp : dict or None
+        Overrides of the locked-output chirp (``duration``, ``f0``, ``f1``, ``amplitude``).
+
+    Returns
+    -------
+    dict of arrays (n,)
+        Every metric, plus ``ok`` (bool: stable everywhere, feasible swing/lift,
+        spec met when asked) and ``failure_reason`` (str, "" when ok), plus the
+        controller gains used (``Kp``, ``Kd``, ``m_hat``, ``b_hat``, cut-offs [Hz]).
+    """
+    n = plant.n
+    parts = []
+    for start in range(0, n, chunk):
+        idx = np.arange(start, min(n, start + chunk))
+        parts.append(_verify_chunk(plant.take(idx), requirements, gains, experiments, substeps, rule, paper, T,
+                                   chirp))
+    out = {}
+    for key in parts[0]:
+        out[key] = np.concatenate([np.atleast_1d(pt[key]) for pt in parts])
+    return out
+
+
+def _verify_chunk(p, requirements, gains, experiments, substeps, rule, paper, T, chirp):
+    out = {}
+    ok = np.ones(p.n, dtype=bool)
+    reason = np.array([""] * p.n, dtype=object)
+
+    def merge(res, tag):
+        nonlocal ok, reason
+        for k, v in res.items():
+            if k in ("ok", "reason", "traces", "H", "H_o", "freqs", "H_pid", "H_full", "H_o_full", "H_o_pid",
+                     "traces_full", "amplitude"):
+                continue
+            if np.ndim(v) == 1 and len(v) == p.n:
+                out[k] = v
+        new_fail = ok & ~res["ok"]
+        reason = np.where(new_fail, np.array([f"{tag}: {r}" if r else f"{tag}: failed" for r in res["reason"]],
+                                             dtype=object), reason)
+        ok = ok & res["ok"]
+
+    closed = [e for e in experiments if e != "spec"]
+    if closed:
+        c_pid, c_full, ident = controllers(p, gains, substeps=substeps, rule=rule, paper=paper, T=T, chirp=chirp)
+        merge({k: v for k, v in ident.items() if k in ("m_hat", "b_hat", "fit_residual", "pid_resonance_hz",
+                                                        "pid_peak_db", "ok", "reason")}, "sysid")
+        out.update(controller_summary(c_full))
+        if "force-response" in experiments:
+            merge(force_response(p, c_pid, c_full, substeps=substeps, ident=ident, chirp=chirp), "force-response")
+        if "swing" in experiments:
+            merge(swing(p, c_full, substeps=substeps), "swing")
+        if "lift" in experiments:
+            merge(lift(p, c_full, substeps=substeps), "lift")
+        if "efficiency" in experiments:
+            merge(efficiency(p, c_full, substeps=substeps), "efficiency")
+    if "spec" in experiments:
+        s = spec(p, requirements)
+        merge(s, "spec")
+        fail = ok & ~s["spec_ok"]
+        reason = np.where(fail, np.array([f"spec: {b or 'not met'}" for b in s["spec_binding"]], dtype=object),
+                          reason)
+        ok = ok & s["spec_ok"]
+    out["ok"] = ok
+    out["failure_reason"] = reason
+    return out
+
+
+def controller_summary(c):
+    """Gains and cut-offs of a controller batch as metric arrays (Hz for cut-offs)."""
+    hz = 1.0 / (2 * np.pi)
+    return {"Kp": c.Kp, "Ki": c.Ki, "Kd": c.Kd, "m_hat": c.m_hat, "b_hat": c.b_hat,
+            "f_td_hz": c.w_td * hz, "f_ff_hz": c.w_ff * hz, "f_m_hz": c.w_m * hz, "f_p_hz": c.w_p * hz,
+            "f_pd_hz": c.w_pd * hz, "f_pos_hz": c.w_pos * hz}
+
+
+def run_experiments(plant, names=("all",), *, gains="rule", substeps=4, traces=False, requirements=None,
+                    rule=GainRule(), paper=None, T=1e-3):
+    """Run named experiments on a batch (what ``sizing simulate`` calls).
+
+    Parameters
+    ----------
+    plant : PlantParams
+    names : sequence of experiment names (:data:`sizing.design.EXPERIMENTS`) or ``("all",)``.
+    gains : ``"rule"`` or ``"paper"``.
+    traces : bool
+        Keep traces for plots / CSV.
+
+    Returns
+    -------
+    dict name -> result dict (metrics arrays (n,), ``ok``, ``reason``, optional ``traces``);
+    ``"controller"`` holds the gains used.
+    """
+    from sizing.design import EXPERIMENTS
+
+    names = EXPERIMENTS if "all" in names else tuple(names)
+    unknown = [nm for nm in names if nm not in EXPERIMENTS]
+    if unknown:
+        raise ValueError(f"unknown experiment {unknown[0]!r}")
+    out = {}
+    closed = [nm for nm in names if nm != "spec"]
+    if closed:
+        c_pid, c_full, ident = controllers(plant, gains, substeps=substeps, rule=rule, paper=paper, T=T)
+        out["controller"] = controller_summary(c_full)
+        out["controller"].update({"Kp_pid": c_pid.Kp, "Kd_pid": c_pid.Kd})
+        if "sysid" in names:
+            out["sysid"] = {k: ident[k] for k in ("m_hat", "b_hat", "fit_residual", "fit_f_n_hz", "fit_zeta",
+                                                   "pid_resonance_hz", "pid_peak_db", "ok", "reason")}
+            out["sysid"]["m_k"] = plant.m_k
+            out["sysid"]["k"] = plant.k
+        if "force-response" in names:
+            out["force-response"] = force_response(plant, c_pid, c_full, substeps=substeps, ident=ident,
+                                                   traces=traces)
+        if "swing" in names:
+            out["swing"] = swing(plant, c_full, substeps=substeps, traces=traces)
+        if "lift" in names:
+            out["lift"] = lift(plant, c_full, substeps=substeps, traces=traces)
+        if "efficiency" in names:
+            out["efficiency"] = efficiency(plant, c_full, substeps=substeps, traces=traces)
+    if "spec" in names:
+        out["spec"] = spec(plant, requirements)
+    return out

@@ -1,0 +1,390 @@
+"""Fixed-step closed-loop simulation of a batch of candidates stepping together.
+
+Timing (one control period T = 1/f_s): at t_k = k T the controller samples the
+state (deflection and joint angle quantised to the sensor counts), computes a
+current command, and that command is applied from t_{k+1} to t_{k+2} (one-sample
+computation delay, zero-order hold). Between samples the plant is integrated
+with ``substeps`` classical RK4 steps (:func:`sizing.bench.plant.rk4_period`).
+
+Metrics are reduced on the fly (peaks, energies, first time each limit is
+reached); full traces only on request; frequency-response experiments get
+their DFT at chosen frequencies by block matrix products (no trace kept).
+A candidate whose state becomes non-finite or runs away  is frozen at its last finite
+state, flagged with a reason, and the rest of the batch carries on.
+A run-away is a deflection beyond 1.5 times the spring's travel or a joint angle
+outside (0, pi) (the linkage folds).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sizing.bench.control import ForceController, PositionController
+from sizing.bench.plant import PlantModel, rk4_period
+from sizing.components import ballscrew, motor as motor_mod
+
+#: Signals a trace may record (per sample, arrays (n_steps, n)).
+TRACE_SIGNALS = ("ref", "F_d", "F_k", "F_s", "F_o", "F_o_est", "x", "theta", "theta_dot", "omega_m",
+                 "i", "i_cmd", "v_use", "P_m", "P_out", "tau_j", "tau_d")
+
+#: A deflection beyond this multiple of the spring's travel counts as a run-away (the
+#: springs would be solid; the model no longer holds) [-].
+RUNAWAY_TRAVEL = 1.5
+
+#: Limits tracked for "which limit bound first" (utilisation > 1 at a sample).
+LIMITS = ("current", "voltage", "motor_speed", "screw_speed", "spring", "screw_load", "tracking")
+
+
+@dataclass
+class SimResult:
+    """Outcome of one batch simulation.
+
+    Attributes
+    ----------
+    metrics : dict of arrays (n,)
+    ok : bool array (n,), False where the candidate went unstable / non-finite.
+    reason : object array (n,) of str ("" when ok).
+    traces : dict of arrays (n_steps, n) or None; ``t`` (n_steps,).
+    dft : dict name -> complex array (K, n), sums of signal * exp(-j w t) over the run.
+    """
+
+    metrics: dict
+    ok: np.ndarray
+    reason: np.ndarray
+    traces: dict | None = None
+    dft: dict | None = None
+    T: float = 1e-3
+
+
+def invert_spring(plant, F):
+    """Deflection x with F_s(x) = F for a (preloaded) spring [m]."""
+    F = np.asarray(F, dtype=float)
+    ks, xp = plant.k_s, plant.x_pre
+    inside = np.abs(F) <= 2.0 * ks * xp
+    return np.where(inside, F / (2.0 * ks), np.sign(F) * (np.abs(F) / ks - xp))
+
+
+def equilibrium(plant, theta0, locked):
+    """Static state and holding current at joint angle theta0 (gravity held by the spring).
+
+    Returns
+    -------
+    y0 : ndarray (4, n)
+    F0 : ndarray (n,) spring force [N]
+    i0 : ndarray (n,) current [A] (smoothed efficiency at rest: (eta_f + 1/eta_b)/2)
+    """
+    model = PlantModel(plant)
+    n = plant.n
+    theta0 = np.broadcast_to(np.asarray(theta0, dtype=float), (n,))
+    if locked:
+        F0 = np.zeros(n)
+    else:
+        L, _ = model.arm(theta0)
+        F0 = -model.gravity(theta0) / L
+    x0 = invert_spring(plant, F0)
+    y0 = np.zeros((4, n))
+    y0[0] = x0
+    y0[2] = theta0
+    i0 = (F0 / (plant.N_bs * model.e0) + plant.tau_c * 0.0) / plant.k_t
+    return y0, F0, i0
+
+
+def quantise(v, q):
+    """Round to the nearest multiple of the count size q (a sensor count)."""
+    return np.round(v / q) * q
+
+
+class _Dft:
+    """Block DFT accumulator at fixed frequencies (matrix product every ``block`` samples)."""
+
+    def __init__(self, freqs, names, n, T, block=128):
+        self.w = 2 * np.pi * np.asarray(freqs, dtype=float)
+        self.names, self.T, self.block = names, T, block
+        self.buf = {k: np.zeros((block, n)) for k in names}
+        self.acc = {k: np.zeros((len(self.w), n), dtype=complex) for k in names}
+        self.j = 0
+        self.k0 = 0
+
+    def add(self, k, sig):
+        for name in self.names:
+            self.buf[name][self.j] = sig[name]
+        self.j += 1
+        if self.j == self.block:
+            self.flush()
+
+    def flush(self):
+        if self.j == 0:
+            return
+        t = (self.k0 + np.arange(self.j)) * self.T
+        E = np.exp(-1j * np.outer(self.w, t))
+        for name in self.names:
+            self.acc[name] += E @ self.buf[name][: self.j]
+        self.k0 += self.j
+        self.j = 0
+
+
+def simulate(plant, ctrl, reference, n_steps, *, locked, controller="full", theta0=None, substeps=4,
+             record=False, dft_freqs=None, dft_signals=("F_d", "F_k"), thermal_block=10,
+             track_tol=None, integrator=None):
+    """Run the closed loop on a batch for ``n_steps`` control periods.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        True plant (n candidates).
+    ctrl : ControllerParams
+        Nominal model and gains (n candidates).
+    reference : callable k -> array (n,)
+        Desired spring force F_d [N] (``controller`` "pid"/"full") or joint angle
+        theta_d [rad] (``controller`` "position") at sample k.
+    n_steps : int
+        Control periods to run.
+    locked : bool
+        Locked output (force tests) or free arm.
+    controller : ``"pid"``, ``"full"`` (force) or ``"position"`` (position around the full force controller).
+    theta0 : numeric or None
+        Joint angle [rad] (locked angle, or the free arm's start); default the linkage's best angle.
+    substeps : int
+        RK4 sub-steps per period.
+    record : bool or sequence of str
+        Keep per-sample traces (True: all :data:`TRACE_SIGNALS`).
+    dft_freqs : array or None
+        Frequencies [Hz] at which to accumulate the DFT of ``dft_signals``.
+    thermal_block : int
+        Samples per block of the winding-temperature model (RMS current per block).
+    track_tol : array (n,) or None
+        Joint tracking-error tolerance [rad] for the "tracking" limit (position control).
+    integrator : callable or None
+        ``integrator(model, y, i_cmd, T, locked, alive)`` advancing ``y`` (4, n) in place over
+        one period; default fixed-step RK4 with ``substeps``
+        (:func:`sizing.bench.reference.SolveIvpIntegrator` is the tight-tolerance reference).
+
+    Returns
+    -------
+    SimResult
+    """
+    p, c = plant, ctrl
+    n, T = p.n, c.T
+    model = PlantModel(p)
+    if theta0 is None:
+        theta0 = p.theta_c
+    y, F0, i0 = equilibrium(p, theta0, locked)
+    force = ForceController(c, mode="pid" if controller == "pid" else "full")
+    pos = PositionController(c, force) if controller == "position" else None
+    if pos is not None:
+        pos.reset(y[2], F0)
+    else:
+        force.reset(F0)
+    i_applied = i0.copy()
+    i_raw_applied = i0.copy()
+    alive = np.ones(n)
+    reason = np.array([""] * n, dtype=object)
+    work = [np.empty_like(y) for _ in range(5)]
+    y_prev = y.copy()
+
+    names = TRACE_SIGNALS if record is True else (tuple(record) if record else ())
+    traces = {k: np.empty((n_steps, n)) for k in names} if names else None
+    dft = _Dft(dft_freqs, dft_signals, n, T) if dft_freqs is not None else None
+
+    z = np.zeros(n)
+    m = {k: z.copy() for k in ("peak_omega_m", "peak_current", "peak_current_cmd", "peak_v_use",
+                                "peak_spring_force", "peak_output_force",
+                                "peak_theta_dot", "peak_tracking_error", "peak_force_error",
+                                "peak_P_out", "peak_P_m", "min_P_out", "E_m_pos", "E_m_neg",
+                                "E_out_pos", "E_out_neg", "sq_tracking_error", "peak_tau_j",
+                                "t_current_sat", "t_voltage_sat", "peak_raw_tracking_error")}
+    m["max_theta"] = np.full(n, -np.inf)
+    m["min_theta"] = np.full(n, np.inf)
+    first = {k: np.full(n, np.inf) for k in LIMITS}
+    nb = int(np.ceil(n_steps / thermal_block))
+    i2_blocks = np.zeros((nb, n))
+    w_blocks = np.zeros((nb, n))
+    F_lim_screw = p.C0a
+    F_spring_lim = p.F_spring_max * (1 + 1e-9)
+    I_sat = p.I_max * (1 + 1e-9)
+    # motor speed at which the rotating screw part reaches its DN limit (DN = d[mm] n[rpm])
+    omega_dn = ballscrew.max_speed_from_dn(p.d_screw, p.dn_limit) * p.N_p
+    travel = np.where(p.x_pre > 0, p.x_max - p.x_pre, p.x_max)
+    x_run = RUNAWAY_TRAVEL * np.maximum(travel, 1e-9)
+
+    for k in range(n_steps):
+        t = k * T
+        # --- sample (state at t_k) ---
+        x_meas = quantise(y[0], p.x_count)
+        F_k = c.k_hat * x_meas
+        th_meas = quantise(y[2], p.theta_count)
+        ref = reference(k)
+        if pos is not None:
+            pos.set_measured_force(F_k)
+            i_cmd = pos.step(ref, th_meas)
+            F_d = pos.F_d
+        else:
+            i_cmd = force.step(ref, F_k)
+            F_d = ref
+        i_cmd = np.where(alive > 0, i_cmd, 0.0)
+        i_raw = force.i_raw
+        sig = model.outputs(y, i_applied, locked)
+        omega = sig["omega_m"]
+        i = sig["i"]
+        # --- metrics ---
+        w_abs = np.abs(omega)
+        np.maximum(m["peak_omega_m"], w_abs, out=m["peak_omega_m"])
+        _peak(m["peak_current"], i)
+        _peak(m["peak_current_cmd"], i_raw_applied)
+        np.maximum(m["peak_v_use"], sig["v_use"], out=m["peak_v_use"])
+        Fs_abs = np.abs(sig["F_s"])
+        np.maximum(m["peak_spring_force"], Fs_abs, out=m["peak_spring_force"])
+        Fo_abs = np.abs(sig["F_o"])
+        np.maximum(m["peak_output_force"], Fo_abs, out=m["peak_output_force"])
+        P_m = sig["P_m"]
+        np.maximum(m["peak_P_m"], P_m, out=m["peak_P_m"])
+        Pm_pos = np.maximum(P_m, 0.0)
+        m["E_m_pos"] += Pm_pos * T
+        m["E_m_neg"] += (P_m - Pm_pos) * T
+        if not locked:
+            P_out = sig["P_out"]
+            _peak(m["peak_tau_j"], sig["tau_j"])
+            _peak(m["peak_theta_dot"], y[3])
+            np.maximum(m["peak_P_out"], P_out, out=m["peak_P_out"])
+            np.minimum(m["min_P_out"], P_out, out=m["min_P_out"])
+            Po_pos = np.maximum(P_out, 0.0)
+            m["E_out_pos"] += Po_pos * T
+            m["E_out_neg"] += (P_out - Po_pos) * T
+        if pos is not None:
+            np.maximum(m["max_theta"], y[2], out=m["max_theta"])
+            np.minimum(m["min_theta"], y[2], out=m["min_theta"])
+            _peak(m["peak_raw_tracking_error"], ref - y[2])
+            err = pos.th_f - y[2]
+            _peak(m["peak_tracking_error"], err)
+            m["sq_tracking_error"] += err * err
+            if track_tol is not None:
+                _first(first["tracking"], np.abs(err) > track_tol, t)
+        _peak(m["peak_force_error"], F_d - sig["F_s"])
+        cur_sat = np.abs(i_raw_applied) > I_sat
+        volt_sat = np.abs(i - np.clip(i_applied, -p.I_max, p.I_max)) > 1e-9 * (1 + np.abs(i))
+        m["t_current_sat"] += cur_sat * T
+        m["t_voltage_sat"] += volt_sat * T
+        _first(first["current"], cur_sat, t)
+        _first(first["voltage"], volt_sat, t)
+        _first(first["motor_speed"], w_abs > p.omega_max, t)
+        _first(first["screw_speed"], w_abs > omega_dn, t)
+        _first(first["spring"], Fs_abs > F_spring_lim, t)
+        _first(first["screw_load"], Fo_abs > F_lim_screw, t)
+        b = k // thermal_block
+        i2_blocks[b] += i * i
+        w_blocks[b] += w_abs
+        if traces is not None:
+            values = {"ref": ref, "F_d": F_d, "F_k": F_k, "F_s": sig["F_s"], "F_o": sig["F_o"],
+                      "F_o_est": force.F_o_est, "x": y[0], "theta": y[2], "theta_dot": y[3],
+                      "omega_m": omega, "i": i, "i_cmd": i_applied, "v_use": sig["v_use"],
+                      "P_m": sig["P_m"], "P_out": sig["P_out"], "tau_j": sig["tau_j"],
+                      "tau_d": pos.tau_d if pos is not None else F_d * 0.0}
+            for name in names:
+                traces[name][k] = values[name]
+        if dft is not None:
+            dft.add(k, {"F_d": F_d, "F_k": F_k, "F_s": sig["F_s"], "F_o_est": force.F_o_est,
+                        "F_o": sig["F_o"]})
+        # --- advance the plant over [t_k, t_k+1) with the command computed at t_k-1 ---
+        y_prev[:] = y
+        if integrator is None:
+            rk4_period(model, y, i_applied, T, substeps, locked, alive, work)
+        else:
+            integrator(model, y, i_applied, T, locked, alive)
+        bad = ~np.all(np.isfinite(y), axis=0)
+        run = np.abs(y[0]) > x_run
+        if not locked:
+            run |= (y[2] <= 0.0) | (y[2] >= np.pi)
+        newly = (bad | run) & (alive > 0)
+        if np.any(newly):
+            reason[newly & bad] = f"non-finite state at t={t + T:.3f} s"
+            reason[newly & ~bad & (np.abs(y[0]) > x_run)] = (
+                f"unstable: spring deflection beyond {RUNAWAY_TRAVEL:g}x its travel at t={t + T:.3f} s")
+            reason[newly & (reason == "")] = f"unstable: joint angle left (0, pi) at t={t + T:.3f} s"
+            y[:, newly] = y_prev[:, newly]
+            alive[newly] = 0.0
+        i_applied = i_cmd  # computed at t_k, applied over [t_k+1, t_k+2)
+        i_raw_applied = i_raw
+    if dft is not None:
+        dft.flush()
+
+    # --- thermal (winding temperature from block RMS current) ---
+    counts = np.minimum(thermal_block, n_steps - thermal_block * np.arange(nb))[:, None]
+    T_w = winding_temperature_blocks(p.motor, i2_blocks / counts, w_blocks / counts, counts[:, 0] * T)
+    m["peak_winding_temperature"] = T_w.max(axis=0)
+    m["rms_tracking_error"] = np.sqrt(m.pop("sq_tracking_error") / n_steps)
+    for name in LIMITS:
+        m[f"t_first_{name}"] = first[name]
+    ok = alive > 0
+    return SimResult(metrics=m, ok=ok, reason=reason, traces=traces,
+                     dft=dft.acc if dft is not None else None, T=T)
+
+
+def _expm2_affine(a11, a12, a21, a22, b1, b2, dt):
+    """Exact step of d/dt theta = A theta + b over dt for 2x2 A with real distinct eigenvalues.
+
+    Returns (E11, E12, E21, E22, f1, f2) with theta(dt) = E theta(0) + f.
+    """
+    tr = a11 + a22
+    det = a11 * a22 - a12 * a21
+    disc = np.sqrt(np.maximum(0.25 * tr * tr - det, 0.0))
+    l1 = 0.5 * tr + disc
+    l2 = 0.5 * tr - disc
+    e1, e2 = np.exp(l1 * dt), np.exp(l2 * dt)
+    d = np.where(disc > 0, l1 - l2, 1.0)
+    # Sylvester: e^{A t} = (e1 (A - l2 I) - e2 (A - l1 I)) / (l1 - l2)
+    E11 = (e1 * (a11 - l2) - e2 * (a11 - l1)) / d
+    E22 = (e1 * (a22 - l2) - e2 * (a22 - l1)) / d
+    E12 = (e1 - e2) * a12 / d
+    E21 = (e1 - e2) * a21 / d
+    # f = A^-1 (E - I) b
+    g1 = (E11 - 1.0) * b1 + E12 * b2
+    g2 = E21 * b1 + (E22 - 1.0) * b2
+    f1 = (a22 * g1 - a12 * g2) / det
+    f2 = (-a21 * g1 + a11 * g2) / det
+    return E11, E12, E21, E22, f1, f2
+
+
+def winding_temperature_blocks(motor, i2, omega, dt, T_amb=25.0):
+    """Peak-tracking winding temperature over blocks of constant mean-square current [°C].
+
+    The two-node network of :func:`sizing.components.motor.winding_temperature`
+    (same coefficients, from its ``thermal_step_matrices``), stepped exactly in closed form
+    (2x2 matrix exponential by Sylvester's formula) instead of ``scipy.linalg.expm``
+    per block and candidate, which is what makes it affordable for 10^4 candidates.
+    tests/test_bench_simulate.py checks it against ``motor.winding_temperature``.
+
+    Parameters
+    ----------
+    motor : MotorParams (fields arrays (n,))
+    i2 : array (nb, n) mean-square current per block [A²]
+    omega : array (nb, n) mean |speed| per block [rad/s]
+    dt : array (nb,) block durations [s]
+
+    Returns
+    -------
+    array (nb + 1, n) winding temperature at the block edges [°C]
+    """
+    nb, n = i2.shape
+    theta1 = np.zeros(n)
+    theta2 = np.zeros(n)
+    out = np.empty((nb + 1, n))
+    out[0] = T_amb
+    M = motor_mod.thermal_step_matrices(motor, i2, omega, T_amb, np.ones_like(i2))
+    a11, a12, b1 = M[..., 0, 0], M[..., 0, 1], M[..., 0, 2]
+    a21, a22, b2 = M[..., 1, 0], M[..., 1, 1], M[..., 1, 2]
+    E11, E12, E21, E22, f1, f2 = _expm2_affine(a11, a12, a21, a22, b1, b2, np.asarray(dt)[:, None])
+    for k in range(nb):
+        theta1, theta2 = (E11[k] * theta1 + E12[k] * theta2 + f1[k],
+                          E21[k] * theta1 + E22[k] * theta2 + f2[k])
+        out[k + 1] = theta1 + T_amb
+    return out
+
+
+def _peak(acc, v):
+    np.maximum(acc, np.abs(v), out=acc)
+
+
+def _first(acc, cond, t):
+    np.minimum(acc, np.where(cond, t, np.inf), out=acc)

@@ -1,0 +1,240 @@
+"""``sizing simulate DESIGN.toml`` (virtual test bench) and ``sizing identify FRF.csv``.
+
+Thin layer: load the design file (:func:`sizing.design.load_design`), build the
+plant batch, run :func:`sizing.bench.experiments.run_experiments`, print the
+metrics (SI units, the unit in each row's name), optionally write plots and traces.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import click
+import numpy as np
+
+from sizing.design import EXPERIMENTS, GAIN_OPTIONS, load_design, plant_parameters
+from sizing.errors import InputError
+
+#: Units of the metrics printed (suffix added to the row name).
+UNITS = {
+    "hz": "Hz", "db": "dB", "deg": "deg", "force": "N", "current": "A", "speed": "rad/s", "power": "W",
+    "temperature": "degC", "duration": "s", "error": "rad", "weight": "W/kg", "torque": "N*m",
+}
+
+
+def _unit(name):
+    n = name.lower()
+    if n.endswith("_ok") or n.endswith("_binding"):
+        return ""
+    if n.endswith("_hz"):
+        return "Hz"
+    if n.endswith("_db"):
+        return "dB"
+    if n.endswith("_deg"):
+        return "deg"
+    if n.endswith("_s") or "duration" in n:
+        return "s"
+    if "lowfreq_error" in n or n.startswith("eff_") and "power" not in n and "current" not in n \
+            and "temperature" not in n and "error" not in n:
+        return "-"
+    if "temperature" in n:
+        return "degC"
+    if "power_to_weight" in n:
+        return "W/kg"
+    if "power" in n:
+        return "W"
+    if "current" in n:
+        return "A"
+    if "motor_speed" in n or "joint_speed" in n or n == "spec_speed_max":
+        return "rad/s"
+    if "tracking_error" in n:
+        return "rad"
+    if "force" in n:
+        return "N"
+    if "voltage_use" in n:
+        return "-"
+    if "torque" in n:
+        return "N*m"
+    if n in ("m_hat", "m_k"):
+        return "kg"
+    if n in ("b_hat",):
+        return "N*s/m"
+    if n == "k":
+        return "N/m"
+    if n.startswith("kp"):
+        return "A/N"
+    if n.startswith("kd"):
+        return "A*s/N"
+    return ""
+
+
+SKIP = {"ok", "reason", "traces", "traces_full", "H", "H_o", "freqs", "H_pid", "H_full", "H_o_full", "H_o_pid",
+        "amplitude"}
+
+
+def _rows(results):
+    rows = []
+    for exp, res in results.items():
+        for k, v in res.items():
+            if k in SKIP:
+                continue
+            if np.ndim(v) != 1:
+                continue
+            rows.append((exp, k, _unit(k), v))
+        if "ok" in res:
+            rows.append((exp, "ok", "", res["ok"]))
+            rows.append((exp, "reason", "", res["reason"]))
+    return rows
+
+
+def _fmt(v):
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, str):
+        return v if v else "-"
+    if isinstance(v, (float, np.floating)):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _json(v):
+    if isinstance(v, (np.bool_, bool)):
+        return bool(v)
+    if isinstance(v, (float, np.floating)):
+        return None if math.isnan(v) else ("inf" if math.isinf(v) and v > 0 else ("-inf" if math.isinf(v) else float(v)))
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    return str(v)
+
+
+@click.command("simulate")
+@click.argument("design", type=click.Path(dir_okay=False))
+@click.option("--experiment", "-e", "experiment", type=click.Choice(EXPERIMENTS + ("all",)), default="all",
+              show_default=True, help="Bench experiment to run.")
+@click.option("--gains", type=click.Choice(GAIN_OPTIONS), default=None,
+              help="Controller gains: 'rule' (derived per candidate) or 'paper' (the UT-SEA paper's). "
+                   "Default: the design file's controller.gains.")
+@click.option("--plot", "plot_dir", type=click.Path(file_okay=False), default=None,
+              help="Write paper-style plots (png) into this folder.")
+@click.option("--traces", "traces_file", type=click.Path(dir_okay=False), default=None,
+              help="Write the time traces to this CSV file (long format).")
+@click.option("--format", "fmt", type=click.Choice(["table", "json"]), default="table", show_default=True)
+@click.option("--substeps", type=click.IntRange(1, 64), default=None, help="RK4 sub-steps per 1 ms period.")
+def simulate(design, experiment, gains, plot_dir, traces_file, fmt, substeps):
+    """Run the virtual test bench on the designs in DESIGN (TOML) and print the metrics."""
+    designs = load_design(design)
+    gain_opts = {d.controller.gains for d in designs}
+    if gains is None:
+        if len(gain_opts) > 1:
+            raise InputError("designs in one file ask for different controller.gains; pass --gains",
+                             file=design, key="controller.gains")
+        gains = gain_opts.pop()
+    paper = designs[0].controller.paper
+    sub = substeps or designs[0].controller.substeps
+    rates = {d.controller.rate for d in designs}
+    if len(rates) > 1:
+        raise InputError("designs in one file must share controller.rate_Hz", file=design, key="controller.rate_Hz")
+    T = 1.0 / rates.pop()
+    plant = plant_parameters(designs)
+    names = [d.name for d in designs]
+    if experiment == "all":
+        wanted = tuple(dict.fromkeys(e for d in designs for e in d.experiments))
+    else:
+        wanted = (experiment,)
+    from sizing.bench.experiments import run_experiments
+
+    want_traces = bool(plot_dir or traces_file)
+    results = run_experiments(plant, wanted, gains=gains, substeps=sub, traces=want_traces,
+                              requirements=designs[0].requirements, paper=paper, T=T)
+    if fmt == "json":
+        payload = {"design_file": design, "gains": gains, "designs": names, "metrics": {}}
+        for exp, key, unit, v in _rows(results):
+            payload["metrics"].setdefault(exp, {})[key] = {"unit": unit, "values": [_json(x) for x in v]}
+        click.echo(json.dumps(payload, indent=1))
+    else:
+        rows = _rows(results)
+        width = max(len(f"{e}.{k}" + (f" [{u}]" if u else "")) for e, k, u, _ in rows)
+        click.echo(f"design file: {design}   gains: {gains}")
+        click.echo(" " * (width + 2) + "  ".join(f"{n:>14}" for n in names))
+        for e, k, u, v in rows:
+            label = f"{e}.{k}" + (f" [{u}]" if u else "")
+            click.echo(f"{label:<{width}}  " + "  ".join(f"{_fmt(x):>14}" for x in v))
+    if plot_dir:
+        _plots(results, Path(plot_dir), names, T)
+    if traces_file:
+        _write_traces(results, Path(traces_file), names, T)
+
+
+def _plots(results, folder, names, T):
+    from sizing.bench import plots
+
+    folder.mkdir(parents=True, exist_ok=True)
+    if "force-response" in results:
+        plots.plot_force_response(results["force-response"], folder / "force_response.png", names)
+    for exp in ("swing", "lift", "efficiency"):
+        if exp in results and "traces" in results[exp]:
+            for j, nm in enumerate(names):
+                safe = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in nm)
+                plots.plot_tracking(results[exp]["traces"], folder / f"{exp}_{safe}.png", f"{exp}: {nm}", T, j)
+
+
+def _write_traces(results, path, names, T):
+    import pandas as pd
+
+    frames = []
+    for exp, res in results.items():
+        tr = res.get("traces") or res.get("traces_full")
+        if not tr:
+            continue
+        n_t = next(iter(tr.values())).shape[0]
+        for j, nm in enumerate(names):
+            df = pd.DataFrame({"experiment": exp, "design": nm, "t_s": np.arange(n_t) * T})
+            for k, v in tr.items():
+                df[k] = v[:, j]
+            frames.append(df)
+    if frames:
+        pd.concat(frames, ignore_index=True).to_csv(path, index=False)
+
+
+@click.command("identify")
+@click.argument("frf", type=click.Path(dir_okay=False))
+@click.option("--stiffness", "k", type=float, default=None,
+              help="Known spring stiffness k [N/m]: also report m [kg] and b [N*s/m] of k/(m s^2 + b s + k).")
+@click.option("--fix-dc/--free-dc", default=False, show_default=True, help="Fix the DC gain at 1.")
+@click.option("--fmax", type=float, default=None, help="Fit only frequencies up to this [Hz].")
+@click.option("--format", "fmt", type=click.Choice(["table", "json"]), default="table", show_default=True)
+def identify(frf, k, fix_dc, fmax, fmt):
+    """Fit a mass-spring-damper to a measured frequency response FRF (CSV).
+
+    Columns: frequency [Hz], magnitude, phase [deg]. The magnitude is read as dB
+    when its column name contains 'dB', as a ratio when it contains 'ratio' or
+    'abs', else dB if any value is negative, else ratio.
+    """
+    from sizing.bench.sysid import fit_msd, read_frf_csv
+
+    if k is not None and not (k > 0 and math.isfinite(k)):
+        raise InputError("stiffness must be > 0", key="--stiffness", value=k)
+    f, H, unit = read_frf_csv(frf)
+    if fmax is not None:
+        keep = f <= fmax
+        if keep.sum() < 4:
+            raise InputError("fewer than 4 frequencies below --fmax", file=frf, key="--fmax", value=fmax)
+        f, H = f[keep], H[keep]
+    fit = fit_msd(f, H, k=k, fix_dc=fix_dc)
+    res = {"magnitude_unit_read": unit, "points": int(len(f)), "dc_gain": float(fit.dc_gain[0]),
+           "f_n_Hz": float(fit.f_n[0]), "zeta": float(fit.zeta[0]),
+           "peak_dB": float(20 * np.log10(np.abs(fit.response(np.geomspace(f.min(), f.max(), 400))).max())),
+           "residual_rms_relative": float(fit.residual[0])}
+    if k is not None:
+        res.update({"k_N_per_m": k, "m_kg": float(fit.m[0]), "b_N_s_per_m": float(fit.b[0])})
+    if fmt == "json":
+        click.echo(json.dumps({kk: _json(v) for kk, v in res.items()}, indent=1))
+    else:
+        for kk, v in res.items():
+            click.echo(f"{kk:<24} {_fmt(v)}")
