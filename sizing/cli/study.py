@@ -1,0 +1,58 @@
+"""``sizing run STUDY.toml --out DIR``: run a sizing study (thin layer over :func:`sizing.study.run_study`)."""
+
+from __future__ import annotations
+
+import click
+
+
+def _fmt(v, unit="", digits=4):
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}{(' ' + unit) if unit else ''}"
+    return f"{v}{(' ' + unit) if unit else ''}"
+
+
+@click.command("run")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for candidates.parquet, summary.json and the figures.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a study key with a TOML value, e.g. --set design.bus_voltages=[48] (repeatable).")
+@click.option("--force", is_flag=True, help="Overwrite a folder holding another study's results.")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bars per stage (default: only on a terminal).")
+@click.option("--catalogs", "catalog_path", type=click.Path(), default=None,
+              help="Catalog folder (default: the repository's catalogs/).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Processes for the closed-loop verification (default: one per CPU, at most 4).")
+def run(study, out_dir, overrides, force, progress, catalog_path, workers):
+    """Size actuators for the requirements of STUDY.toml: enumerate, screen, optimise,
+    verify in closed loop, rank; print the best design and write the results."""
+    from sizing.study import run_study
+
+    _, summary = run_study(study, out_dir=out_dir, overrides=overrides, progress=progress, force=force,
+                           catalog_path=catalog_path, workers=workers)
+    c = summary["counts"]
+    click.echo(f"study {summary['study']} ({summary['study_hash']}): {c['combinations']} combinations, "
+               f"{c['screened_out']} screened out, {c['optimised']} optimised, {c['verified']} verified, "
+               f"{c['feasible']} feasible in {summary['timing_s']['total']:.1f} s")
+    best = summary["best"]
+    label = "best"
+    if best is None:
+        best = summary.get("best_unverified")
+        label = "best (not verified in closed loop)"
+    if best is None:
+        click.echo("no feasible design")
+    else:
+        click.echo(f"{label} ({summary['objectives'][0]}): {best['motor']} at {_fmt(best['bus_voltage_V'], 'V')}, "
+                   f"{best['drive']}, inductor {best['inductor']}, belt {_fmt(best['belt_ratio'])}:1, "
+                   f"screw {best['screw']}, spring {best['spring']} "
+                   f"({_fmt(best['spring_stiffness_N_per_m'] and best['spring_stiffness_N_per_m'] / 1e3, 'N/mm')}), "
+                   f"{best['arrangement']}, b {_fmt(best['linkage_b_m'], 'm')}, c {_fmt(best['linkage_c_m'], 'm')}")
+        click.echo(f"  mass {_fmt(best['mass_kg'], 'kg')}, peak {_fmt(best['peak_joint_torque_Nm'], 'N·m')}, "
+                   f"speed {_fmt(best['max_joint_speed_rad_s'], 'rad/s')}, continuous "
+                   f"{_fmt(best['continuous_joint_torque_Nm'], 'N·m')}, "
+                   f"{_fmt(best['power_to_weight_W_per_kg'], 'W/kg')}, bandwidth {_fmt(best['force_bandwidth_Hz'], 'Hz')}")
+    if out_dir is not None:
+        click.echo(f"results in {out_dir}")

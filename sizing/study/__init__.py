@@ -1,0 +1,20 @@
+"""The sizing study: spec + design space -> screening -> optimisation -> closed-loop verification -> results.
+
+Stages, one module each, data flowing one way:
+
+1. :mod:`~sizing.study.spec` reads and validates a study file (``studies/*.toml``);
+2. :mod:`~sizing.study.enumerate` builds the discrete combinations as arrays;
+3. :mod:`~sizing.study.screen` rejects, analytically and vectorised, what cannot work;
+4. :mod:`~sizing.study.optimise` sizes the continuous variables (a geometric program, cvxpy);
+5. :mod:`~sizing.study.verify` runs the closed-loop bench on every remaining candidate;
+6. :mod:`~sizing.study.rank` ranks and records (table, Pareto set, best design).
+
+:mod:`~sizing.study.actuator` holds the exact models every stage evaluates
+candidates with; :mod:`~sizing.study.pipeline` chains the stages
+(:func:`run_study`), as ``sizing run STUDY.toml --out DIR`` does.
+"""
+
+from sizing.study.pipeline import run_study
+from sizing.study.spec import OBJECTIVES, Study, load_study
+
+__all__ = ["run_study", "load_study", "Study", "OBJECTIVES"]

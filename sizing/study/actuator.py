@@ -1,0 +1,451 @@
+"""Exact (non-monomial) models of a candidate actuator, vectorised over candidates.
+
+The study's screening, the GP's exact check, the ranking and the plant handed to
+the bench all evaluate a candidate through this module, which calls the
+component models (:mod:`sizing.components`) and adds the layout assumptions of
+the sizing study, each listed below and labelled [assumption]:
+
+- Layout (UT-SEA style): the motor sits beside the screw and drives the nut
+  through one timing-belt stage; the nut turns in the housing and the screw is
+  the output (no separate pushrod, ``pushrod_length = 0``).
+- Belt: 3M profile, 9 mm wide, motor pulley of :data:`MOTOR_PULLEY_TEETH` teeth;
+  the driven pulley has ``N_p`` times as many (not rounded to whole teeth); both
+  solid aluminium discs of width :data:`PULLEY_WIDTH`; centre distance = motor
+  radius + nut radius + :data:`BELT_CLEARANCE`, at least the pulley radii + clearance.
+- Spring package length (the carriage length C of the range-of-motion formulas)
+  = 2 x free length for a pair (the two sides in line; parallel springs of one
+  side nested). Screw length: FSEA ``B = stroke + C``
+  (:func:`sizing.components.arrangement.screw_length_fsea`); RFSEA ``B = stroke + C - N``
+  but never less than ``stroke + N`` (the nut must stay on the thread), so
+  ``B = stroke + N``. Buckling: fixed-pinned over ``B``.
+- Housing: diameter = motor diameter + max(nut OD, spring OD) (parts side by
+  side), length = stroke + motor length + spring package
+  (:func:`sizing.components.mass.actuator_length`), wall sized by the peak force.
+- A *sized* spring pair: two sides of 1-3 helical springs each (the lightest
+  feasible), each side of rate ``k_eff/2``, preloaded so that both stay in contact up to the design
+  force ``spring_force_safety * (1 + design_margin) * F_peak``, max deflection
+  twice the preload;
+  chrome-silicon wire (die-spring class material, Shigley tables); inner
+  diameter at least the screw diameter + 8 mm, outer at most
+  :data:`SPRING_OD_MAX`; guided (no buckling check).
+- Inductors sit with the drive (between drive and motor): their mass counts in
+  the actuator only with ``design.drive_on_actuator`` (it is always reported).
+- Sprung masses for the bench: RFSEA ``m_housing`` = actuator mass - screw -
+  half the springs, ``m_output`` = screw + end fittings; FSEA ``m_housing``
+  (carriage) = screw + half the springs, ``m_output`` = half the springs + end fittings.
+- Peak envelope with the winding at its maximum temperature (conservative);
+  continuous torque at standstill (holding), thermal limit with the worst-duty
+  PWM ripple, capped by the drive's continuous current.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from sizing.components import arrangement as arr
+from sizing.components import ballscrew as bs
+from sizing.components import belt as belt_mod
+from sizing.components import linkage as lk
+from sizing.components import mass as mass_mod
+from sizing.components import motor as mot
+from sizing.components import pwm
+from sizing.components import spring as spr
+
+#: Motor pulley teeth [-] [assumption] (3M, 16 teeth: 15.3 mm pitch diameter).
+MOTOR_PULLEY_TEETH = 16
+#: Belt profile and width [assumption].
+BELT_PROFILE, BELT_WIDTH = "3M", 9e-3
+#: Pulley disc width [m] [assumption] (9 mm belt + flanges).
+PULLEY_WIDTH = 11e-3
+#: Belt clearance added to the centre distance [m] [assumption].
+BELT_CLEARANCE = 5e-3
+#: Belt efficiency [-]: :class:`sizing.components.belt.BeltParams` default (0.97).
+BELT_EFFICIENCY = belt_mod.BeltParams(1, 1).efficiency
+#: Sized springs: largest outer diameter [m] [assumption] (a knee actuator's envelope).
+SPRING_OD_MAX = 60e-3
+#: Sized springs: radial clearance of the inner diameter over the screw [m] [assumption].
+SPRING_ID_CLEARANCE = 4e-3
+#: Sized springs: springs per side of the preloaded pair tried (the lightest feasible is kept).
+SIZED_SPRINGS_PER_SIDE = (1, 2, 3)
+#: Joint-angle grid points over the range for the exact checks [-].
+N_THETA = 41
+
+
+def col(obj):
+    """A dataclass whose array fields get a trailing axis (shape (n, 1)) for broadcasting over a grid."""
+    values = {}
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        values[f.name] = np.asarray(v)[:, None] if np.ndim(v) == 1 and np.asarray(v).dtype != object \
+            else v
+    return type(obj)(**values)
+
+
+# --------------------------------------------------------------------------- linkage
+def joint_range(beta, span, centre=None):
+    """Joint range (theta_lo, theta_hi) [rad] for ``beta = b/c`` (best angle arccos(beta) if centre is None)."""
+    beta = np.asarray(beta, dtype=float)
+    mid = np.arccos(np.clip(beta, -1.0, 1.0)) if centre is None else np.full_like(beta, centre)
+    return mid - span / 2.0, mid + span / 2.0
+
+
+def linkage_shape(beta, span, centre=None, n_theta=N_THETA):
+    """Dimensionless linkage quantities, functions of ``beta = b/c`` only.
+
+    ``L(theta)/b = sin(theta)/sqrt(1 + beta² - 2 beta cos(theta))`` and
+    ``r(theta)/c = sqrt(1 + beta² - 2 beta cos(theta))`` (law of cosines,
+    eq. 10), so the moment arm scales with b and the stroke with c at fixed beta.
+
+    Returns
+    -------
+    dict
+        ``sigma_min``, ``sigma_max``: smallest and largest L/b over the range [-];
+        ``psi``: stroke / b [-]; ``valid``: range inside (0, pi) and beta < 1.
+    """
+    beta = np.asarray(beta, dtype=float)
+    lo, hi = joint_range(beta, span, centre)
+    theta = lo[..., None] + (hi - lo)[..., None] * np.linspace(0.0, 1.0, n_theta)
+    b = beta[..., None]
+    rho = np.sqrt(1.0 + b**2 - 2.0 * b * np.cos(theta))
+    sigma = np.sin(theta) / rho
+    stroke_over_c = rho[..., -1] - rho[..., 0]
+    valid = (lo > 1e-3) & (hi < np.pi - 1e-3) & (beta < 1.0)
+    return dict(sigma_min=sigma.min(axis=-1), sigma_max=sigma.max(axis=-1),
+                psi=stroke_over_c / beta, valid=valid)
+
+
+# --------------------------------------------------------------------------- drivetrain constants
+@dataclass(frozen=True)
+class DriveTrain:
+    """Per-combination constants that do not depend on the continuous variables (arrays (n,)).
+
+    Attributes
+    ----------
+    eta : forward drivetrain efficiency, belt x screw [-].
+    eta_b : backward efficiency [-].
+    R_hot : current-path resistance, winding at T_w_max + series inductors [Ω].
+    R_extra : series inductors' resistance in the path [Ω].
+    L_path : terminal inductance of the path [H].
+    I_max : peak current, drive peak limited by inductor saturation [A].
+    mV : largest terminal voltage m_max V_bus [V].
+    tau_c, b_v : no-load loss torque coefficients [N·m], [N·m·s/rad].
+    omega_reach : highest motor speed at this bus (no load, hot winding, capped by omega_max) [rad/s].
+    omega_dn : highest nut speed allowed by the screw DN limit [rad/s].
+    ripple_pp : worst-duty exact PWM ripple [A]; ripple_rms [A].
+    I_cont : continuous current (thermal with ripple, drive continuous limit) [A].
+    tau_cont : continuous motor torque at standstill [N·m].
+    tau_peak0 : peak motor torque at standstill [N·m].
+    P_peak_motor : largest peak mechanical motor power over speed [W].
+    inductor_mass : mass of the inductors fitted [kg].
+    """
+
+    eta: np.ndarray
+    eta_b: np.ndarray
+    R_hot: np.ndarray
+    R_extra: np.ndarray
+    L_path: np.ndarray
+    I_max: np.ndarray
+    mV: np.ndarray
+    tau_c: np.ndarray
+    b_v: np.ndarray
+    omega_reach: np.ndarray
+    omega_dn: np.ndarray
+    ripple_pp: np.ndarray
+    ripple_rms: np.ndarray
+    I_cont: np.ndarray
+    tau_cont: np.ndarray
+    tau_peak0: np.ndarray
+    P_peak_motor: np.ndarray
+    inductor_mass: np.ndarray
+
+
+def drivetrain(combos, study):
+    """Constants of the drivetrain of every combination (see :class:`DriveTrain`)."""
+    m, d, s = combos.motor, combos.drive, combos.screw
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        eta = BELT_EFFICIENCY * bs.efficiency_forward(s.lead, s.d_nominal, s.mu)
+        eta_b = BELT_EFFICIENCY * bs.efficiency_backward(s.lead, s.d_nominal, s.mu)
+        R_extra = pwm.series_resistance(combos.inductor)
+        R_extra = np.where(combos.inductor_kind == "none", 0.0, R_extra)
+        L_path = np.where(combos.inductor_kind == "none", np.asarray(m.L, dtype=float),
+                          pwm.terminal_inductance(m.L, combos.inductor))
+        R_hot = mot.resistance_at(m.R_25, m.T_w_max) + R_extra
+        I_max = np.minimum(np.asarray(d.I_peak, dtype=float), np.asarray(combos.inductor.I_sat, dtype=float))
+        mV = np.asarray(d.m_max, dtype=float) * combos.V_bus
+        tau_c, b_v = mot.loss_torque_coefficients(m)
+        omega_reach = mot.max_speed(m, combos.V_bus, d.m_max, m.T_w_max, R_extra)
+        omega_dn = bs.max_speed_from_dn(s.d_nominal, s.dn_limit)
+        R_cold = np.asarray(m.R_25, dtype=float) + R_extra
+        ripple = np.zeros(combos.n)
+        mods = np.asarray(d.modulation, dtype=object)
+        for mod in np.unique(mods):  # loop over the (<= 3) modulation schemes
+            sel = mods == mod
+            ripple[sel] = pwm.ripple_pp_worst(combos.V_bus[sel], R_cold[sel], L_path[sel],
+                                              np.asarray(d.f_pwm, dtype=float)[sel], mod)
+        ripple_rms = pwm.ripple_rms(ripple)
+        I_th = mot.continuous_current(m, 0.0, study.limits.T_amb, ripple_rms)
+        I_cont = np.minimum(I_th, np.asarray(d.I_cont, dtype=float))
+        tau_cont = np.maximum(np.asarray(m.k_t) * I_cont - tau_c, 0.0)
+        tau_peak0 = mot.peak_torque(m, 0.0, combos.V_bus, I_max, d.m_max, m.T_w_max, R_extra)
+        # peak mechanical power over a speed grid up to the reachable speed
+        grid = np.linspace(0.0, 1.0, 64)[None, :] * omega_reach[:, None]
+        P = mot.peak_torque(col(m), grid, combos.V_bus[:, None], I_max[:, None],
+                            np.asarray(d.m_max)[:, None], np.asarray(m.T_w_max)[:, None],
+                            R_extra[:, None]) * grid
+        P_peak = np.max(np.nan_to_num(P, nan=0.0), axis=1)
+        ind_mass = pwm.inductors_installed() * np.asarray(combos.inductor.mass, dtype=float)
+        ind_mass = np.where(combos.inductor_kind == "none", 0.0, ind_mass)
+    return DriveTrain(eta=eta, eta_b=eta_b, R_hot=R_hot, R_extra=R_extra, L_path=L_path, I_max=I_max,
+                      mV=mV, tau_c=tau_c, b_v=b_v, omega_reach=omega_reach, omega_dn=omega_dn,
+                      ripple_pp=ripple, ripple_rms=ripple_rms, I_cont=I_cont, tau_cont=tau_cont,
+                      tau_peak0=tau_peak0, P_peak_motor=P_peak, inductor_mass=ind_mass)
+
+
+# --------------------------------------------------------------------------- layout
+def pulley_geometry(combos, N_p):
+    """Pulley pitch diameters [m], masses [kg], inertias [kg·m²] and belt mass [kg] for ratio N_p."""
+    pitch = belt_mod.PROFILE_PITCH[BELT_PROFILE]
+    d_m = belt_mod.pitch_diameter(MOTOR_PULLEY_TEETH, pitch) + 0.0 * np.asarray(N_p, dtype=float)
+    d_d = d_m * np.asarray(N_p, dtype=float)
+    m_m = belt_mod.pulley_mass_estimate(d_m, PULLEY_WIDTH)
+    m_d = belt_mod.pulley_mass_estimate(d_d, PULLEY_WIDTH)
+    J_m = belt_mod.pulley_inertia_estimate(d_m, PULLEY_WIDTH)
+    J_d = belt_mod.pulley_inertia_estimate(d_d, PULLEY_WIDTH)
+    C = centre_distance(combos, d_m, d_d)
+    belt_m = belt_mod.belt_mass(belt_mod.belt_length(d_m, d_d, C),
+                                belt_mod.belt_mass_per_metre(BELT_PROFILE, BELT_WIDTH))
+    return dict(d_m=d_m, d_d=d_d, m_m=m_m, m_d=m_d, J_m=J_m, J_d=J_d, centre=C, belt=belt_m)
+
+
+def centre_distance(combos, d_m, d_d):
+    """Belt centre distance [m] (module docstring)."""
+    side = 0.5 * (combos.motor_diameter + combos.nut_od) + BELT_CLEARANCE
+    return np.maximum(side, 0.5 * (d_m + d_d) + BELT_CLEARANCE)
+
+
+def nut_inertia(combos):
+    """Nut inertia, thick-walled steel cylinder of the nut's mass [kg·m²] [assumption]."""
+    s = combos.screw
+    r_o, r_i = 0.5 * combos.nut_od, 0.5 * np.asarray(s.d_nominal)
+    return np.asarray(s.nut_mass) * (r_o**2 + r_i**2) / 2.0
+
+
+def spring_parts(combos, study, k_eff, F_peak, size=True):
+    """The spring pair of every candidate: catalog values, or a sized helical pair.
+
+    Parameters
+    ----------
+    k_eff : numeric
+        Effective stiffness of the pair [N/m] (used for sized springs).
+    F_peak : numeric
+        Peak actuator force [N].
+    size : bool
+        Size the sized springs (False: their fields stay NaN, catalog springs only).
+
+    Returns
+    -------
+    dict
+        ``k`` one spring [N/m], ``k_eff`` [N/m], ``preload`` [m], ``max_deflection`` [m],
+        ``free_length`` [m], ``outer_diameter`` [m], ``mass`` (all springs) [kg],
+        ``count``, ``F_max`` force range of the pair [N], ``package`` length [m],
+        ``feasible`` (sized spring found).
+    """
+    sp = combos.spring
+    sized = combos.spring_kind == "sized"
+    count = np.asarray(sp.count, dtype=float)
+    k1_cat = np.asarray(sp.k, dtype=float)
+    k_eff_cat = np.where(count >= 2, spr.preloaded_pair_stiffness(k1_cat), k1_cat)
+    x_pre_cat = np.where(count >= 2, np.asarray(sp.preload, dtype=float), 0.0)
+    x_lim_cat = np.where(count >= 2, np.asarray(sp.max_deflection) - x_pre_cat, sp.max_deflection)
+    F_max_cat = spr.pair_force(x_lim_cat, k1_cat, x_pre_cat)
+    out = dict(k=k1_cat, k_eff=k_eff_cat, preload=x_pre_cat, max_deflection=np.asarray(sp.max_deflection),
+               free_length=np.asarray(sp.free_length), outer_diameter=np.asarray(sp.outer_diameter),
+               mass=np.asarray(sp.mass, dtype=float) * count, count=count, F_max=F_max_cat,
+               feasible=np.ones(combos.n, dtype=bool))
+    if size and sized.any():
+        idx = np.flatnonzero(sized)
+        k_eff_s = np.broadcast_to(np.asarray(k_eff, dtype=float), (combos.n,))[idx]
+        F_design = study.limits.spring_force_safety * np.broadcast_to(
+            np.asarray(F_peak, dtype=float), (combos.n,))[idx]
+        d_screw = np.asarray(combos.screw.d_nominal)[idx]
+        best = None
+        for per_side in SIZED_SPRINGS_PER_SIDE:  # loop over 1..3 springs per side, not candidates
+            k1 = k_eff_s / (2.0 * per_side)
+            x_pre = F_design / k_eff_s
+            x_max = 2.0 * x_pre
+            res = spr.size_helical_spring(
+                k1, k1 * x_max, x_max, SPRING_OD_MAX, D_inner_min=d_screw + 2 * SPRING_ID_CLEARANCE,
+                G=spr.G_CHROME_SILICON, wire_diameters=spr.CHROME_SILICON_WIRE_DIAMETERS,
+                strength_A=spr.CHROME_SILICON_A, strength_m=spr.CHROME_SILICON_M,
+                allowable_fraction=spr.CHROME_SILICON_FRACTION, check_buckling=False)
+            cand = dict(k=k1, k_eff=k_eff_s, preload=x_pre, max_deflection=x_max,
+                        free_length=res.free_length, outer_diameter=res.outer_diameter,
+                        mass=2.0 * per_side * res.mass, count=np.full(len(idx), 2.0 * per_side),
+                        F_max=per_side * spr.pair_force(x_max - x_pre, k1, x_pre),
+                        feasible=np.asarray(res.feasible, dtype=bool))
+            if best is None:
+                best = cand
+                continue
+            better = cand["feasible"] & (~best["feasible"] | (cand["mass"] < best["mass"]))
+            for key in best:
+                best[key] = np.where(better, cand[key], best[key])
+        for key, val in best.items():
+            out[key] = np.array(out[key], dtype=float if key != "feasible" else bool, copy=True)
+            out[key][idx] = val
+    # the two sides sit in line; springs of one side act in parallel, nested [assumption]
+    out["package"] = np.where(out["count"] >= 2, 2.0, 1.0) * out["free_length"]
+    return out
+
+
+def screw_length(combos, stroke, package):
+    """Screw length B [m] for a stroke (module docstring: FSEA B = stroke + C; RFSEA >= stroke + N)."""
+    N = np.asarray(combos.screw.nut_length, dtype=float)
+    fsea = arr.screw_length_fsea(stroke, package)
+    rfsea = np.maximum(arr.screw_length_rfsea(stroke, package, N), bs.screw_length_for_stroke(stroke, N))
+    return np.where(combos.rfsea, rfsea, fsea)
+
+
+def housing_diameter(combos, spring_od):
+    """Housing envelope diameter [m]: motor beside the larger of nut and springs [assumption]."""
+    return combos.motor_diameter + np.fmax(combos.nut_od, np.nan_to_num(spring_od, nan=0.0))
+
+
+# --------------------------------------------------------------------------- exact evaluation
+def evaluate(combos, study, N_p, b, c, k_eff=None, dt=None, n_theta=N_THETA):
+    """Every exact metric and margin of the candidates at given continuous variables.
+
+    Parameters
+    ----------
+    combos : Combinations
+    study : Study
+    N_p, b, c : numeric, shape (n,)
+        Belt ratio [-], linkage lengths [m].
+    k_eff : numeric, shape (n,), optional
+        Effective stiffness of a sized spring pair [N/m] (ignored for catalog springs).
+    dt : DriveTrain, optional
+        Precomputed :func:`drivetrain`.
+
+    Returns
+    -------
+    dict of ndarray (n,)
+        Metrics (SI) and margins (``margin_*``: >= 0 passes, as a relative excess).
+    """
+    req, lim = study.requirements, study.limits
+    dt = drivetrain(combos, study) if dt is None else dt
+    m, d, s = combos.motor, combos.drive, combos.screw
+    N_p, b, c = (np.asarray(x, dtype=float) for x in (N_p, b, c))
+    beta = b / c
+    lo, hi = joint_range(beta, req.range_of_motion, req.range_centre)
+    theta = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, n_theta)
+    L = lk.moment_arm(theta, b[:, None], c[:, None])
+    L_min, L_max = L.min(axis=1), L.max(axis=1)
+    N_bs = bs.motor_rad_per_metre(N_p, s.lead)
+    n_theta_ratio = N_bs[:, None] * L
+    n_top, n_bot = N_bs * L_max, N_bs * L_min
+    stroke = np.abs(lk.stroke(lo, hi, b, c))
+    geometry_ok = (lo > 1e-3) & (hi < np.pi - 1e-3) & (b < c) & (L_min > 0)
+
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        # torque-speed points over the range (exact envelope, hot winding)
+        mc = col(m)
+        margin_ts = np.full(combos.n, np.inf)
+        for tau_p, omega_p in req.points:  # loop over the requirement points (a few)
+            omega_m = n_theta_ratio * omega_p
+            if tau_p > 0:
+                need = tau_p / (n_theta_ratio * dt.eta[:, None])
+                avail = mot.peak_torque(mc, omega_m, combos.V_bus[:, None], dt.I_max[:, None],
+                                        np.asarray(d.m_max)[:, None], np.asarray(m.T_w_max)[:, None],
+                                        dt.R_extra[:, None])
+                ok = omega_m <= dt.omega_reach[:, None]
+                r = np.where(ok, avail / need, 0.0)
+            else:
+                r = dt.omega_reach[:, None] / np.maximum(omega_m, 1e-12)
+            margin_ts = np.minimum(margin_ts, r.min(axis=1))
+        F_peak = req.peak_torque / L_min
+        # a sized spring is sized for the optimiser's force, which carries the design margin
+        springs = spring_parts(combos, study, k_eff if k_eff is not None else np.nan,
+                               (1.0 + lim.design_margin) * F_peak)
+        B = screw_length(combos, stroke, springs["package"])
+        F_buckle = bs.buckling_load(s.d_root, B)
+        omega_nut_req = req.max_speed * L_max * 2.0 * np.pi / np.asarray(s.lead)
+        dn = bs.dn_value(s.d_nominal, omega_nut_req)
+        # deliverable figures
+        tau_joint_motor = n_bot * dt.eta * dt.tau_peak0
+        F_cap = np.fmin(np.fmin(springs["F_max"] / lim.spring_force_safety, np.asarray(s.C0a) / lim.screw_static_safety),
+                        F_buckle / lim.screw_buckling_safety)
+        peak_joint_torque = np.minimum(tau_joint_motor, F_cap * L_min)
+        omega_motor_lim = np.minimum(dt.omega_reach, N_p * dt.omega_dn)
+        max_joint_speed = omega_motor_lim / n_top
+        cont_joint_torque = n_bot * dt.eta * dt.tau_cont
+        L90 = lk.moment_arm(np.pi / 2.0, b, c)
+        # mass roll-up (sizing.components.mass)
+        pul = pulley_geometry(combos, N_p)
+        D_h = housing_diameter(combos, springs["outer_diameter"])
+        L_h = mass_mod.actuator_length(stroke, combos.motor_length, springs["package"])
+        drive_mass = np.asarray(d.mass, dtype=float) if study.design.drive_on_actuator else 0.0
+        mb = mass_mod.actuator_mass(
+            motor=np.asarray(m.mass), nut=np.asarray(s.nut_mass), springs=springs["mass"],
+            screw_d_root=s.d_root, screw_length=B, peak_force=F_peak, housing_length=L_h,
+            housing_diameter=D_h, pushrod_length=np.zeros(combos.n), drive=drive_mass,
+            inductors=dt.inductor_mass * (1.0 if study.design.drive_on_actuator else 0.0),
+            pulleys_and_belt=pul["m_m"] + pul["m_d"] + pul["belt"])
+        total = mb.total
+        P_out = dt.eta * dt.P_peak_motor
+        J_total = belt_mod.reflected_inertia_at_motor(np.asarray(m.J_rotor) + pul["J_m"],
+                                                      pul["J_d"] + nut_inertia(combos), N_p)
+        m_reflected = bs.reflected_mass(J_total, N_bs)
+        ripple_margin = (lim.ripple_max / dt.ripple_pp - 1.0) if lim.ripple_max is not None \
+            else np.full(combos.n, np.inf)
+        out = dict(
+            beta=beta, theta_lo=lo, theta_hi=hi, L_min=L_min, L_max=L_max, N_bs=N_bs,
+            n_top=n_top, n_bot=n_bot, reduction_at_90deg=N_bs * L90, stroke=stroke, screw_length=B,
+            F_peak=F_peak, F_buckle=F_buckle, dn=dn, spring_k=springs["k"], spring_k_eff=springs["k_eff"],
+            spring_preload=springs["preload"], spring_max_deflection=springs["max_deflection"],
+            spring_F_max=springs["F_max"], spring_mass=springs["mass"], spring_count=springs["count"],
+            spring_package=springs["package"], spring_outer_diameter=springs["outer_diameter"],
+            housing_diameter=D_h, housing_length=L_h, J_total=J_total, J_nut=nut_inertia(combos),
+            m_reflected=m_reflected, pulley_motor_mass=pul["m_m"], pulley_driven_mass=pul["m_d"],
+            J_pulley_motor=pul["J_m"], J_pulley_driven=pul["J_d"],
+            peak_joint_torque=peak_joint_torque, peak_joint_torque_motor=tau_joint_motor,
+            max_joint_speed=max_joint_speed, continuous_joint_torque=cont_joint_torque,
+            peak_output_power=P_out, mass=total, power_to_weight=P_out / total,
+            inductor_mass=dt.inductor_mass, eta=dt.eta, eta_b=dt.eta_b, ripple_pp=dt.ripple_pp, I_cont=dt.I_cont,
+            margin_geometry=np.where(geometry_ok, 0.0, -1.0),
+            margin_torque_speed=margin_ts - 1.0,
+            margin_continuous=(cont_joint_torque / req.continuous_torque - 1.0) if req.continuous_torque > 0
+            else np.full(combos.n, np.inf),
+            margin_screw_static=np.asarray(s.C0a) / (lim.screw_static_safety * F_peak) - 1.0,
+            margin_screw_buckling=F_buckle / (lim.screw_buckling_safety * F_peak) - 1.0,
+            margin_screw_dn=np.asarray(s.dn_limit) / dn - 1.0,
+            margin_spring_force=np.where(springs["feasible"], springs["F_max"] / (lim.spring_force_safety * F_peak) - 1.0,
+                                         -1.0),
+            margin_ripple=ripple_margin,
+        )
+        for f in fields(mass_mod.MassBreakdown):
+            out[f"mass_{f.name}"] = np.broadcast_to(np.asarray(getattr(mb, f.name), dtype=float), (combos.n,))
+    return out
+
+
+#: Margin names of :func:`evaluate` -> the study key each one answers to (for messages).
+MARGIN_KEYS = {
+    "margin_geometry": "requirements.range_of_motion_deg",
+    "margin_torque_speed": "requirements.peak_joint_torque_Nm",
+    "margin_continuous": "requirements.continuous_joint_torque_Nm",
+    "margin_screw_static": "limits.screw_static_safety",
+    "margin_screw_buckling": "limits.screw_buckling_safety",
+    "margin_screw_dn": "requirements.max_joint_speed_rad_s",
+    "margin_spring_force": "limits.spring_force_safety",
+    "margin_ripple": "limits.max_ripple_A",
+}
+
+
+def sprung_masses(combos, ev):
+    """(m_housing, m_output) for the bench plant [kg] (module docstring)."""
+    screw = ev["mass_screw_shaft"]
+    half_springs = 0.5 * ev["spring_mass"]
+    fittings = mass_mod.PUSHROD_END_FITTINGS_MASS
+    m_housing = np.where(combos.rfsea, ev["mass"] - screw - half_springs, screw + half_springs)
+    m_output = np.where(combos.rfsea, screw + fittings, half_springs + fittings)
+    return m_housing, m_output

@@ -1,0 +1,372 @@
+"""Stage 1: enumerate the discrete combinations of a design space as arrays.
+
+A combination is one choice on each discrete axis (:data:`AXES`): motor, bus
+voltage, drive, PWM frequency, inductor, ball screw, spring, arrangement. The
+product of the axes is built with :func:`numpy.indices` (no Python loop per
+candidate) and each combination's part parameters are gathered by fancy
+indexing into per-axis arrays, so every field of the component dataclasses in
+:class:`Combinations` is an array of shape ``(n,)``.
+
+The continuous variables (belt ratio, linkage b and c, stiffness of a sized
+spring) are not enumerated: stage 3 (:mod:`sizing.study.optimise`) chooses them.
+A *sized* inductor is resolved here in closed form: the smallest inductance per
+lead whose worst-case exact ripple meets ``limits.max_ripple_A``
+(:func:`sizing.components.pwm.size_inductor`, scaling-law mass and resistance).
+That 1-D problem has its optimum at the bound: mass and resistance grow with L.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pandas as pd
+
+from sizing.catalog import motors_to_params
+from sizing.components import pwm
+from sizing.components.ballscrew import BallScrewParams
+from sizing.components.drive import DriveParams
+from sizing.components.motor import MotorParams
+from sizing.components.pwm import InductorParams
+from sizing.components.spring import SpringParams
+
+#: Discrete axes, in the order of the product.
+AXES = ("motor", "bus_voltage", "drive", "pwm", "inductor", "screw", "spring", "arrangement")
+
+#: Nut outer diameter / screw nominal diameter where the catalog leaves it blank [-] [assumption].
+NUT_OD_PER_D = 1.8
+#: Steel density for a nut mass estimate where the catalog leaves it blank [kg/m^3].
+DENSITY_STEEL = 7850.0
+#: Motor envelope estimate where the catalog gives no dimensions [assumption]:
+#: a cylinder of this density [kg/m^3] and length/diameter ratio, roughly the
+#: maxon EC-4pole 30 (about Ø30 x 64 mm for 0.30 kg, 6.6 t/m^3).
+MOTOR_DENSITY = 6600.0
+MOTOR_LENGTH_PER_DIAMETER = 2.1
+
+
+@dataclass(frozen=True)
+class Combinations:
+    """The discrete combinations of a study, one entry per combination in every array.
+
+    Attributes
+    ----------
+    n : number of combinations.
+    index : axis name -> integer index into that axis's labels, shape (n,).
+    labels : axis name -> the labels of that axis (list of str or float).
+    motor : :class:`MotorParams` with array fields (``T_w_max`` replaced by
+        ``limits.max_winding_temperature_C`` where the study sets it).
+    motor_diameter, motor_length : motor envelope [m] (catalog, else estimate).
+    V_bus : bus voltage [V].
+    drive : :class:`DriveParams` with array fields (``f_pwm`` = the combination's PWM frequency).
+    drive_f_range : (f_min, f_max) the drive allows [Hz] (NaN = not given).
+    inductor_kind : ``"none"``, ``"sized"`` or ``"catalog"``.
+    inductor : :class:`InductorParams` per lead with array fields (zeros for none).
+    screw : :class:`BallScrewParams` with array fields.
+    nut_od : nut outer diameter [m].
+    spring_kind : ``"catalog"`` or ``"sized"``.
+    spring : :class:`SpringParams` with array fields (NaN for sized springs).
+    rfsea : True for an RFSEA.
+    missing : per combination, ``;``-joined names of data the models need but the catalogs lack.
+    thermal_basis : ``"catalog"`` or ``"estimate"`` (thermal time constants from
+        :func:`estimate_thermal_time_constants`).
+    """
+
+    n: int
+    index: dict
+    labels: dict
+    motor: MotorParams
+    motor_diameter: np.ndarray
+    motor_length: np.ndarray
+    V_bus: np.ndarray
+    drive: DriveParams
+    drive_f_range: tuple
+    inductor_kind: np.ndarray
+    inductor: InductorParams
+    screw: BallScrewParams
+    nut_od: np.ndarray
+    spring_kind: np.ndarray
+    spring: SpringParams
+    rfsea: np.ndarray
+    missing: np.ndarray
+    thermal_basis: np.ndarray
+
+    def take(self, idx):
+        """The sub-set of combinations at ``idx`` (index array or boolean mask)."""
+        idx = np.flatnonzero(idx) if np.asarray(idx).dtype == bool else np.asarray(idx, dtype=int)
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "n":
+                out[f.name] = len(idx)
+            elif f.name == "index":
+                out[f.name] = {k: a[idx] for k, a in v.items()}
+            elif f.name == "labels":
+                out[f.name] = v
+            elif f.name == "drive_f_range":
+                out[f.name] = tuple(a[idx] for a in v)
+            elif isinstance(v, np.ndarray):
+                out[f.name] = v[idx]
+            else:
+                out[f.name] = take_fields(v, idx)
+        return Combinations(**out)
+
+    def label(self, axis):
+        """The label of ``axis`` for every combination (array of shape (n,))."""
+        return np.asarray(self.labels[axis], dtype=object)[self.index[axis]]
+
+
+def take_fields(obj, idx):
+    """A dataclass whose array fields are indexed by ``idx`` (scalars and strings are kept)."""
+    values = {}
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        values[f.name] = np.asarray(v)[idx] if np.ndim(v) else v
+    return type(obj)(**values)
+
+
+def _col(df, name, default=np.nan):
+    if name in df.columns:
+        return df[name].to_numpy(dtype=float)
+    return np.full(len(df), default, dtype=float)
+
+
+def _drive_axis(study):
+    df = study.design.drives
+    return dict(name=df["name"].to_numpy(dtype=object), V_min=np.nan_to_num(_col(df, "V_min"), nan=0.0),
+                V_max=_col(df, "V_max"), I_cont=_col(df, "I_cont"), I_peak=_col(df, "I_peak"),
+                t_peak=_col(df, "t_peak"), f_pwm=_col(df, "f_pwm"), f_pwm_min=_col(df, "f_pwm_min"),
+                f_pwm_max=_col(df, "f_pwm_max"), m_max=_col(df, "m_max"),
+                modulation=df["modulation"].to_numpy(dtype=object),
+                mass=np.nan_to_num(_col(df, "mass"), nan=0.0))
+
+
+def _screw_axis(study):
+    df = study.design.ballscrews
+    d = _col(df, "d_nominal")
+    nut_length = _col(df, "nut_length")
+    nut_od = _col(df, "nut_od")
+    nut_od = np.where(np.isfinite(nut_od), nut_od, NUT_OD_PER_D * d)
+    nut_length = np.where(np.isfinite(nut_length), nut_length, 2.5 * d)
+    nut_mass = _col(df, "nut_mass")
+    nut_mass_est = DENSITY_STEEL * np.pi / 4.0 * (nut_od**2 - d**2) * nut_length
+    return dict(name=df["name"].to_numpy(dtype=object), lead=_col(df, "lead"), d_nominal=d,
+                d_root=_col(df, "d_root"), Ca=_col(df, "Ca"), C0a=_col(df, "C0a"),
+                nut_length=nut_length, nut_mass=np.where(np.isfinite(nut_mass), nut_mass, nut_mass_est),
+                dn_limit=_col(df, "dn_limit"), nut_od=nut_od)
+
+
+def _spring_axis(study):
+    names = list(study.design.springs)
+    table = study.design.spring_table.set_index("name") if len(study.design.spring_table) else None
+    out = {k: np.full(len(names), np.nan) for k in
+           ("k", "preload", "max_deflection", "free_length", "outer_diameter", "mass", "count")}
+    kind = np.array(["sized" if n == "sized" else "catalog" for n in names], dtype=object)
+    for i, name in enumerate(names):
+        if name == "sized":
+            out["count"][i] = 2.0
+            continue
+        row = table.loc[name]
+        count = row.get("n_springs", np.nan)
+        count = 2.0 if not np.isfinite(count) else float(count)
+        out["k"][i] = row["k"]
+        out["preload"][i] = np.nan_to_num(row.get("preload", 0.0), nan=0.0)
+        out["max_deflection"][i] = row.get("max_deflection", np.nan)
+        out["free_length"][i] = row.get("free_length", np.nan)
+        out["outer_diameter"][i] = row.get("outer_dia", np.nan)
+        out["mass"][i] = row.get("mass", np.nan)
+        out["count"][i] = count
+    return names, kind, out
+
+
+def enumerate_combinations(study):
+    """All discrete combinations of a study's design space (stage 1).
+
+    Parameters
+    ----------
+    study : sizing.study.spec.Study
+
+    Returns
+    -------
+    Combinations
+        Arrays of shape ``(n,)``, ``n`` = product of the axis lengths.
+
+    Notes
+    -----
+    A loop runs over the *axes* (8) and over catalog rows of the spring axis
+    (a handful), never over combinations.
+    """
+    d = study.design
+    motors = motors_to_params(d.motors)
+    motor_d = _col(d.motors, "diameter")
+    motor_l = _col(d.motors, "length")
+    m = np.asarray(motors.mass, dtype=float)
+    d_est = (4.0 * m / (np.pi * MOTOR_DENSITY * MOTOR_LENGTH_PER_DIAMETER)) ** (1.0 / 3.0)
+    motor_d = np.where(np.isfinite(motor_d), motor_d, d_est)
+    motor_l = np.where(np.isfinite(motor_l), motor_l, MOTOR_LENGTH_PER_DIAMETER * d_est)
+
+    drives = _drive_axis(study)
+    pwm_labels = list(d.pwm_frequencies) if d.pwm_frequencies else ["drive"]
+    screws = _screw_axis(study)
+    spring_names, spring_kind, springs = _spring_axis(study)
+    labels = {
+        "motor": list(d.motors["key"]), "bus_voltage": list(d.bus_voltages),
+        "drive": list(drives["name"]), "pwm": pwm_labels, "inductor": list(d.inductors),
+        "screw": list(screws["name"]), "spring": spring_names, "arrangement": list(d.arrangements),
+    }
+    shape = tuple(len(labels[a]) for a in AXES)
+    grid = np.indices(shape).reshape(len(AXES), -1)
+    index = {a: grid[i] for i, a in enumerate(AXES)}
+    n = grid.shape[1]
+
+    im, iv, idr, ip, ii, isc, isp, ia = (index[a] for a in AXES)
+    motor = take_fields(motors, im)
+    T_w_max = np.asarray(motor.T_w_max, dtype=float)
+    if study.limits.T_w_max is not None:
+        T_w_max = np.full(n, study.limits.T_w_max)
+    motor = _replace(motor, T_w_max=T_w_max)
+    thermal_basis = np.full(n, "catalog", dtype=object)
+    if d.estimate_thermal_time_constants:
+        tau_w, tau_h, estimated = estimate_thermal_time_constants(motor)
+        motor = _replace(motor, tau_w=tau_w, tau_h=tau_h)
+        thermal_basis[estimated] = "estimate"
+    V_bus = np.asarray(d.bus_voltages, dtype=float)[iv]
+
+    f_drive = drives["f_pwm"][idr]
+    if d.pwm_frequency_default is not None:  # drives without a catalog PWM frequency [assumption]
+        f_drive = np.where(np.isfinite(f_drive), f_drive, d.pwm_frequency_default)
+    if d.pwm_frequencies:
+        f_pwm = np.asarray(d.pwm_frequencies, dtype=float)[ip]
+    else:
+        f_pwm = f_drive
+    drive = DriveParams(name=drives["name"][idr], V_min=drives["V_min"][idr], V_max=drives["V_max"][idr],
+                        I_cont=drives["I_cont"][idr], I_peak=drives["I_peak"][idr],
+                        t_peak=drives["t_peak"][idr], f_pwm=f_pwm, m_max=drives["m_max"][idr],
+                        modulation=drives["modulation"][idr], mass=drives["mass"][idr])
+    f_lo = np.where(np.isfinite(drives["f_pwm_min"][idr]), drives["f_pwm_min"][idr], f_drive)
+    f_hi = np.where(np.isfinite(drives["f_pwm_max"][idr]), drives["f_pwm_max"][idr], f_drive)
+
+    screw = BallScrewParams(name=screws["name"][isc], lead=screws["lead"][isc],
+                            d_nominal=screws["d_nominal"][isc], d_root=screws["d_root"][isc],
+                            Ca=screws["Ca"][isc], C0a=screws["C0a"][isc],
+                            nut_length=screws["nut_length"][isc], nut_mass=screws["nut_mass"][isc],
+                            dn_limit=screws["dn_limit"][isc], mu=np.full(n, BallScrewParams.mu),
+                            shaft_length=np.full(n, np.nan))
+    spring = SpringParams(k=springs["k"][isp], preload=springs["preload"][isp],
+                          max_deflection=springs["max_deflection"][isp],
+                          free_length=springs["free_length"][isp],
+                          outer_diameter=springs["outer_diameter"][isp], mass=springs["mass"][isp],
+                          count=springs["count"][isp], source="")
+    rfsea = np.asarray([a == "RFSEA" for a in d.arrangements])[ia]
+
+    inductor_kind, inductor = _inductors(study, motor, drive, V_bus, ii)
+
+    missing = _missing_data(motor, drive, screw, spring, spring_kind[isp], n)
+    return Combinations(
+        n=n, index=index, labels=labels, motor=motor, motor_diameter=motor_d[im],
+        motor_length=motor_l[im], V_bus=V_bus, drive=drive, drive_f_range=(f_lo, f_hi),
+        inductor_kind=inductor_kind, inductor=inductor, screw=screw, nut_od=screws["nut_od"][isc],
+        spring_kind=spring_kind[isp], spring=spring, rfsea=rfsea, missing=missing,
+        thermal_basis=thermal_basis)
+
+
+#: Heat capacities per kg of motor [J/(K·kg)] [assumption], of the maxon EC-4pole 30
+#: (MM_305015 catalog row: tau_w 2.11 s / Rth_wh 0.209 K/W = 10.1 J/K, tau_h 1180 s /
+#: Rth_ha 7.4 K/W = 159 J/K, for 0.30 kg); the housing value is near steel/aluminium
+#: specific heat (0.45-0.9 kJ/(kg·K)), as it should be.
+WINDING_HEAT_CAPACITY_PER_KG = 2.11 / 0.209 / 0.30
+HOUSING_HEAT_CAPACITY_PER_KG = 1180.0 / 7.4 / 0.30
+
+
+def estimate_thermal_time_constants(motor):
+    """Motor thermal time constants where the catalog leaves them blank [s] [assumption].
+
+    ``C = c_per_kg * mass`` for winding and housing (:data:`WINDING_HEAT_CAPACITY_PER_KG`,
+    :data:`HOUSING_HEAT_CAPACITY_PER_KG`), ``tau_w = C_w Rth_wh``, ``tau_h = C_h Rth_ha``.
+
+    Returns
+    -------
+    tau_w, tau_h : ndarray
+        Catalog values where given, else the estimates [s].
+    estimated : ndarray of bool
+        Where an estimate was used.
+    """
+    m = np.asarray(motor.mass, dtype=float)
+    tau_w = np.asarray(motor.tau_w, dtype=float)
+    tau_h = np.asarray(motor.tau_h, dtype=float)
+    est_w = WINDING_HEAT_CAPACITY_PER_KG * m * np.asarray(motor.Rth_wh, dtype=float)
+    est_h = HOUSING_HEAT_CAPACITY_PER_KG * m * np.asarray(motor.Rth_ha, dtype=float)
+    estimated = ~np.isfinite(tau_w) | ~np.isfinite(tau_h)
+    return np.where(np.isfinite(tau_w), tau_w, est_w), np.where(np.isfinite(tau_h), tau_h, est_h), estimated
+
+
+def _replace(obj, **kw):
+    values = {f.name: getattr(obj, f.name) for f in fields(obj)}
+    values.update(kw)
+    return type(obj)(**values)
+
+
+def _inductors(study, motor, drive, V_bus, ii):
+    """Per-lead inductor of each combination: none (zeros), sized (closed form) or catalog."""
+    n = len(V_bus)
+    names = list(study.design.inductors)
+    kinds = np.array(["none" if x == "none" else "sized" if x == "sized" else "catalog" for x in names],
+                     dtype=object)
+    kind = kinds[ii]
+    L = np.zeros(n)
+    R_dc = np.zeros(n)
+    I_sat = np.full(n, np.inf)
+    mass = np.zeros(n)
+    name = np.full(n, "", dtype=object)
+    table = study.design.inductor_table.set_index("name") if len(study.design.inductor_table) else None
+    for j, x in enumerate(names):  # loop over the inductor axis (a few entries), not over combinations
+        sel = ii == j
+        if x == "none" or not sel.any():
+            continue
+        if x == "sized":
+            target = study.limits.ripple_max
+            mods = np.asarray(drive.modulation, dtype=object)[sel]
+            for mod in np.unique(mods):
+                sub = np.flatnonzero(sel)[mods == mod]
+                part = pwm.size_inductor(V_bus[sub], np.asarray(motor.R_25)[sub], np.asarray(motor.L)[sub],
+                                         np.asarray(drive.f_pwm, dtype=float)[sub], target,
+                                         np.asarray(drive.I_peak, dtype=float)[sub], modulation=mod)
+                L[sub], R_dc[sub], I_sat[sub] = part.L, part.R_dc, part.I_sat
+                mass[sub] = part.mass
+                name[sub] = "sized"
+            continue
+        row = table.loc[x]
+        L[sel] = row["L"]
+        R_dc[sel] = np.nan_to_num(row.get("R_dc", 0.0), nan=0.0)
+        I_sat[sel] = row["I_sat"] if np.isfinite(row.get("I_sat", np.nan)) else np.inf
+        mass[sel] = row["mass"]
+        name[sel] = x
+    return kind, InductorParams(name=name, L=L, R_dc=R_dc, I_sat=I_sat, mass=mass, source="")
+
+
+def _missing_data(motor, drive, screw, spring, spring_kind, n):
+    """Names of model inputs the catalogs leave blank, per combination (``""`` = complete)."""
+    checks = {
+        "motor tau_w": motor.tau_w, "motor tau_h": motor.tau_h, "motor I_nl": motor.I_nl, "motor omega_nl": motor.omega_nl, "motor Rth_wh": motor.Rth_wh,
+        "motor Rth_ha": motor.Rth_ha, "motor omega_max": motor.omega_max,
+        "drive I_peak": drive.I_peak, "drive I_cont": drive.I_cont, "drive V_max": drive.V_max,
+        "PWM frequency": drive.f_pwm, "screw d_root": screw.d_root,
+    }
+    out = np.full(n, "", dtype=object)
+    for name, values in checks.items():
+        bad = ~np.isfinite(np.asarray(values, dtype=float))
+        if name == "motor omega_max":
+            bad = np.isnan(np.asarray(values, dtype=float))
+        out[bad] = out[bad] + name + ";"
+    for name in ("k", "max_deflection", "free_length", "outer_diameter", "mass"):
+        bad = (spring_kind == "catalog") & ~np.isfinite(np.asarray(getattr(spring, name), dtype=float))
+        out[bad] = out[bad] + f"spring {name};"
+    return _strip(out)
+
+
+def _strip(a):
+    return np.char.rstrip(a.astype(str), ";").astype(object)
+
+
+def axis_table(combos):
+    """The combinations as a DataFrame of labels (one column per axis)."""
+    return pd.DataFrame({a: combos.label(a) for a in AXES})

@@ -1,0 +1,285 @@
+"""Output-directory safety: one study per directory, atomic files, a run lock (docs/scale.md).
+
+A study's output directory (``sizing run STUDY.toml --out DIR``) holds a marker
+file, :data:`MARKER` (``DIR/study-id.json``), written when the directory is
+claimed. It names the run's *identity*: the study hash, the catalog hash and the
+tool version (whatever mapping the caller passes). :func:`prepare_out_dir` then
+decides:
+
+* DIR missing, or empty (dotfiles such as ``.gitkeep`` ignored): claim it -> ``"new"``.
+* DIR claimed by the same identity: keep what is there -> ``"resume"``.
+* DIR claimed by another identity, or not empty and not claimed: refuse with an
+  :class:`~sizing.errors.InputError` (one line, exit code 2) unless ``force=True``,
+  which first deletes that other run's outputs -> ``"forced"``. Force never deletes
+  what was in an unclaimed directory before sizing first wrote into it (those
+  names are kept in the marker as ``preexisting``), nor dotfiles.
+
+So results of two studies are never mixed in one directory, and a rerun of the
+same command resumes. Everything here writes atomically (temporary name in the
+same directory, ``fsync``, :func:`os.replace`), so a ``SIGKILL`` at any instant
+leaves either the old file or the new one, never half of one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from sizing import __version__
+from sizing.errors import InputError
+
+#: The marker file that claims a directory for one study.
+MARKER = "study-id.json"
+#: Marker format version.
+MARKER_FORMAT = 1
+#: The lock file taken while a run writes into the directory.
+LOCK = ".sizing.lock"
+#: Suffix of temporary files (``.NAME.XXXX.tmp``; removed by :func:`remove_temp_files`).
+TMP_SUFFIX = ".tmp"
+
+
+# --------------------------------------------------------------------------- atomic files
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically: temp file, fsync, :func:`os.replace`, fsync dir."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    fsync_dir(path.parent)
+    return path
+
+
+def atomic_write_json(path, obj) -> Path:
+    """Write ``obj`` as sorted, indented JSON (deterministic bytes), atomically."""
+    text = json.dumps(obj, sort_keys=True, indent=1, default=str) + "\n"
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def fsync_dir(path) -> None:
+    """fsync a directory so a rename in it survives a power cut (no-op where unsupported)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def remove_temp_files(folder) -> int:
+    """Delete the ``.*.tmp`` leftovers of interrupted atomic writes in ``folder``; returns how many."""
+    n = 0
+    folder = Path(folder)
+    if folder.is_dir():
+        for p in folder.glob(f".*{TMP_SUFFIX}"):
+            with contextlib.suppress(OSError):
+                p.unlink()
+                n += 1
+    return n
+
+
+# --------------------------------------------------------------------------- identity
+def canonical(identity) -> str:
+    """Canonical JSON of an identity mapping (sorted keys, no spaces)."""
+    return json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
+
+
+def catalog_hash(path=None) -> str:
+    """First 16 hex digits of the sha256 over the catalog folder's CSV files (names and bytes).
+
+    ``path`` as in :func:`sizing.catalog.catalog_dir` (a folder, or one CSV file).
+    """
+    from sizing.catalog import catalog_dir
+
+    p = Path(catalog_dir(path))
+    files = sorted(p.glob("*.csv")) if p.is_dir() else [p]
+    h = hashlib.sha256()
+    for f in files:
+        if f.is_file():
+            h.update(f.name.encode() + b"\0")
+            h.update(f.read_bytes())
+            h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def run_identity(study_hash: str, catalog_hash: str, **extra) -> dict:
+    """The identity of a run: study hash, catalog hash, tool version (and any ``extra``)."""
+    return {"study_hash": str(study_hash), "catalog_hash": str(catalog_hash),
+            "tool_version": __version__, **{k: extra[k] for k in sorted(extra)}}
+
+
+def read_marker(out_dir) -> dict | None:
+    """The marker of ``out_dir`` as a dict, or None when there is none (or it is unreadable)."""
+    p = Path(out_dir) / MARKER
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and isinstance(data.get("identity"), dict) else None
+
+
+def _visible_entries(out_dir: Path) -> list[str]:
+    return sorted(e.name for e in out_dir.iterdir() if not e.name.startswith("."))
+
+
+def _describe(identity) -> str:
+    keys = ("study", "study_hash", "catalog_hash", "tool_version")
+    parts = [f"{k} {identity[k]}" for k in keys if k in identity]
+    return ", ".join(parts) or canonical(identity)
+
+
+def _clear(out_dir: Path, keep) -> None:
+    """Delete the entries of ``out_dir`` except ``keep``, dotfiles and the lock
+    (our own ``.*.tmp`` leftovers do go)."""
+    keep = set(keep) | {LOCK}
+    for entry in out_dir.iterdir():
+        name = entry.name
+        if name in keep or (name.startswith(".") and not name.endswith(TMP_SUFFIX)):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        else:
+            entry.unlink()
+
+
+def prepare_out_dir(out_dir, identity: dict, *, force: bool = False, resume: bool = True) -> str:
+    """Claim ``out_dir`` for the run ``identity``, or refuse.
+
+    Call it only once the study and catalogs are validated, so bad input leaves no
+    directory behind.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The output directory (created if missing).
+    identity : dict
+        The run's identity, e.g. :func:`run_identity` (JSON-serialisable).
+    force : bool
+        Take the directory even if it holds another study's results; those are deleted
+        first (never the entries that were there before sizing first claimed it, nor dotfiles).
+    resume : bool
+        With the same identity: keep the completed work (True) or delete it and start
+        over (False).
+
+    Returns
+    -------
+    str
+        ``"new"``, ``"resume"``, ``"restart"`` (same identity, ``resume=False``) or ``"forced"``.
+
+    Raises
+    ------
+    InputError
+        When ``out_dir`` is a file, or holds another study's results (or unknown files)
+        and ``force`` is False.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("output path exists and is not a directory", file=str(out), key="--out")
+    out.mkdir(parents=True, exist_ok=True)
+    marker = read_marker(out)
+    entries = _visible_entries(out)
+
+    if marker is not None and canonical(marker["identity"]) == canonical(identity):
+        if resume:
+            return "resume"
+        _clear(out, marker.get("preexisting", []))
+        _write_marker(out, identity, marker.get("preexisting", []))
+        return "restart"
+
+    if marker is None and not entries:
+        _write_marker(out, identity, [])
+        return "new"
+
+    if not force:
+        if marker is not None:
+            why = (f"holds the results of another study ({_describe(marker['identity'])}; "
+                   f"this run: {_describe(identity)})")
+        else:
+            shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
+            why = f"is not empty ({shown}) and is not a sizing output directory"
+        raise InputError(f"output directory {why}; use --force to replace them or choose another --out",
+                         file=str(out), key="--out")
+
+    if marker is not None:
+        preexisting = list(marker.get("preexisting", []))
+    else:
+        preexisting = entries  # an unknown folder: keep what the user had there
+    _clear(out, preexisting)
+    _write_marker(out, identity, preexisting)
+    return "forced"
+
+
+def discard(out_dir) -> None:
+    """Delete what sizing wrote in ``out_dir`` (results, parts, the marker), keeping what was
+    there before it was claimed and dotfiles; remove the directory if that leaves it empty.
+
+    For a run that turns out to have no result (an infeasible spec found after the chunks
+    ran): nothing that looks like a result stays behind. A directory without a marker is
+    not touched.
+    """
+    out = Path(out_dir)
+    if not out.is_dir():
+        return
+    marker = read_marker(out)
+    if marker is None:
+        return  # not ours
+    _clear(out, marker.get("preexisting", []))
+    with contextlib.suppress(OSError):
+        (out / LOCK).unlink()
+    with contextlib.suppress(OSError):
+        out.rmdir()  # only if empty
+
+
+def _write_marker(out: Path, identity: dict, preexisting) -> None:
+    atomic_write_json(out / MARKER, {"format": MARKER_FORMAT, "identity": identity,
+                                     "preexisting": sorted(preexisting)})
+
+
+# --------------------------------------------------------------------------- lock
+@contextlib.contextmanager
+def locked(out_dir):
+    """Hold an exclusive lock on ``out_dir`` for the duration of a run.
+
+    A second run into the same directory at the same time is refused with an
+    :class:`~sizing.errors.InputError`. The lock is an ``flock`` on :data:`LOCK`, so the
+    kernel releases it when the process dies, even by ``SIGKILL``. The file is never
+    deleted while in use (deleting it would let a later run lock a new file while this
+    one still holds the old). Where ``fcntl`` does not exist (Windows) this is a no-op.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InputError("another sizing run is writing into this output directory",
+                             file=str(out), key="--out") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)

@@ -1,0 +1,730 @@
+"""Study files (``studies/*.toml``): schema, validation, overrides.
+
+A study file has four tables (every key, its type and unit in :data:`SCHEMA`, and
+in ``docs/study.md``):
+
+``[study]``
+    name, description, objectives, verify.
+``[requirements]``
+    what the joint must do: peak torque and maximum speed over the required joint
+    range (optionally as torque-speed points or a duty-cycle CSV of time, angle,
+    torque), continuous torque, range of motion, force bandwidth.
+``[limits]``
+    ambient and winding temperature, PWM ripple, safety factors.
+``[design]``
+    the design space: discrete choices (motors, bus voltages, drives, PWM
+    frequencies, inductors, ball screws, springs, arrangements) and continuous
+    ranges (belt ratio, spring stiffness of a sized spring, linkage b and c).
+
+Bad input raises :class:`sizing.errors.InputError` with the file, the dotted key
+(``design.bus_voltages``), the value and the line where the key is written:
+unknown keys (with a did-you-mean), wrong types, inverted or non-positive ranges,
+unknown catalog names, an empty design space.
+
+Units: SI, except where the key says otherwise (``_deg``, ``_C``); design keys
+without a suffix are in SI (bus voltages V, PWM frequencies Hz, stiffness N/m,
+lengths m).
+"""
+
+from __future__ import annotations
+
+import difflib
+import fnmatch
+import hashlib
+import json
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sizing.errors import InputError
+
+#: Objectives a study may ask for (all are turned into minimisation, pymoo style).
+OBJECTIVES = ("min_mass", "max_continuous_torque", "max_power_to_weight")
+#: Spring arrangements (PHYSICS.md section 6).
+ARRANGEMENTS = ("RFSEA", "FSEA")
+
+_NUM = (int, float)
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of the schema: kind, unit, default (``REQUIRED`` if none), help text."""
+
+    kind: str
+    unit: str = ""
+    default: object = None
+    doc: str = ""
+
+
+REQUIRED = object()
+
+#: section -> key -> :class:`Key`. Kinds: ``str``, ``bool``, ``pos`` (> 0), ``nonneg`` (>= 0),
+#: ``number``, ``range`` ([lo, hi] with 0 < lo <= hi, or one number), ``list_str``,
+#: ``list_pos``, ``points`` (list of [torque, speed]), ``centre`` ("best" or degrees).
+SCHEMA: dict[str, dict[str, Key]] = {
+    "study": {
+        "name": Key("str", "", REQUIRED, "study name"),
+        "description": Key("str", "", "", "free text"),
+        "objectives": Key("list_str", "", ["min_mass"],
+                          "one or more of " + ", ".join(OBJECTIVES) + "; the first picks `best`"),
+        "verify": Key("bool", "", True, "verify every survivor in the closed-loop bench"),
+        "experiments": Key("list_str", "", ["sysid", "force-response", "swing", "lift", "spec"],
+                           "bench experiments run on every survivor"),
+    },
+    "requirements": {
+        "peak_joint_torque_Nm": Key("pos", "N·m", REQUIRED, "peak joint torque over the whole range"),
+        "max_joint_speed_rad_s": Key("pos", "rad/s", REQUIRED, "maximum joint speed over the whole range"),
+        "torque_speed_points": Key("points", "[N·m, rad/s]", None,
+                                   "joint torque-speed points to meet over the range; default "
+                                   "[[peak torque, 0], [0, max speed]]"),
+        "duty_cycle_csv": Key("str", "", None, "CSV with columns time_s, angle_rad, torque_Nm (path "
+                                                 "relative to the study file): its samples join the "
+                                                 "torque-speed points, its RMS torque the continuous "
+                                                 "torque, its span the range"),
+        "continuous_joint_torque_Nm": Key("nonneg", "N·m", 0.0, "continuous joint torque over the range"),
+        "range_of_motion_deg": Key("pos", "deg", 90.0, "required joint range"),
+        "range_centre": Key("centre", "deg", "best",
+                            "'best' (centred on the linkage's best angle) or a joint angle in degrees"),
+        "force_bandwidth_Hz": Key("nonneg", "Hz", 0.0, "closed-loop force bandwidth (-3 dB)"),
+    },
+    "limits": {
+        "ambient_C": Key("number", "°C", 25.0, "ambient temperature"),
+        "max_winding_temperature_C": Key("pos", "°C", None, "default: each motor's catalog T_w_max"),
+        "max_ripple_A": Key("pos", "A", None, "largest worst-case peak-to-peak PWM ripple; also the "
+                                              "target of a sized inductor"),
+        "screw_static_safety": Key("pos", "", 1.5, "C0a / peak force at least this"),
+        "screw_buckling_safety": Key("pos", "", 2.0, "Euler load / peak force at least this"),
+        "spring_force_safety": Key("pos", "", 1.0, "spring force range / peak force at least this"),
+        "design_margin": Key("nonneg", "", 0.02, "relative margin the optimiser adds to the torque and "
+                                                 "speed requirements, so that the bench's independent "
+                                                 "check does not fail on rounding [assumption]"),
+    },
+    "design": {
+        "motors": Key("list_str", "", [], "motor catalog keys (glob patterns allowed); "
+                                            "with motor_filter: the rows matching both"),
+        "motor_filter": Key("str", "", None, "sizing.catalog.filter_table expression, e.g. "
+                                             "'vendor=maxon, mass_kg<=0.6'"),
+        "bus_voltages": Key("list_pos", "V", REQUIRED, "bus voltages to try"),
+        "drives": Key("list_str", "", REQUIRED, "drive catalog names"),
+        "pwm_frequencies": Key("list_pos", "Hz", None, "PWM frequencies; default each drive's own"),
+        "pwm_frequency_default": Key("pos", "Hz", None, "PWM frequency of drives whose catalog row gives "
+                                                        "none [assumption]; unset: such drives are "
+                                                        "rejected for missing data"),
+        "inductors": Key("list_str", "", ["none"], "'none', 'sized' or inductor catalog names"),
+        "belt_ratio": Key("range", "", REQUIRED, "belt reduction N_p range"),
+        "ballscrews": Key("list_str", "", [], "ball-screw catalog names (glob patterns allowed)"),
+        "ballscrew_filter": Key("str", "", None, "filter expression on the ball-screw catalog"),
+        "springs": Key("list_str", "", REQUIRED, "spring catalog names, or 'sized' (parametric helical pair)"),
+        "spring_stiffness": Key("range", "N/m", None, "effective stiffness range of a sized spring pair"),
+        "arrangements": Key("list_str", "", ["RFSEA"], "RFSEA, FSEA or both"),
+        "linkage_b": Key("range", "m", REQUIRED, "joint pivot to pushrod pivot"),
+        "linkage_c": Key("range", "m", REQUIRED, "actuator pivot to joint pivot"),
+        "estimate_thermal_time_constants": Key(
+            "bool", "", True, "fill missing motor thermal time constants from the motor mass "
+                              "(heat capacities per kg of the EC-4pole 30) [assumption]; the table's "
+                              "thermal_basis column says where"),
+        "drive_on_actuator": Key("bool", "", False, "count the drive's and the series inductors' mass "
+                                                    "in the actuator"),
+    },
+}
+
+
+@dataclass(frozen=True)
+class Requirements:
+    """What the joint must do (SI).
+
+    Attributes
+    ----------
+    peak_torque : peak joint torque [N·m].
+    max_speed : maximum joint speed [rad/s].
+    points : joint torque-speed points, shape (n, 2): [N·m, rad/s]; each must be met
+        at every angle of the range.
+    continuous_torque : continuous joint torque over the range [N·m].
+    range_of_motion : required joint range [rad].
+    range_centre : centre of the range [rad], or None = the linkage's best angle.
+    force_bandwidth : closed-loop force bandwidth [Hz].
+    duty_cycle : DataFrame (time_s, angle_rad, torque_Nm) or None.
+    """
+
+    peak_torque: float
+    max_speed: float
+    points: np.ndarray
+    continuous_torque: float
+    range_of_motion: float
+    range_centre: float | None
+    force_bandwidth: float
+    duty_cycle: pd.DataFrame | None = None
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Operating limits and safety factors.
+
+    Attributes
+    ----------
+    T_amb : ambient temperature [°C].
+    T_w_max : maximum winding temperature [°C], or None = each motor's own.
+    ripple_max : worst-case peak-to-peak PWM ripple allowed [A], or None.
+    screw_static_safety, screw_buckling_safety, spring_force_safety : [-].
+    design_margin : relative margin on the requirements inside the optimiser [-].
+    """
+
+    T_amb: float
+    T_w_max: float | None
+    ripple_max: float | None
+    screw_static_safety: float
+    screw_buckling_safety: float
+    spring_force_safety: float
+    design_margin: float = 0.02
+
+
+@dataclass(frozen=True)
+class DesignSpace:
+    """Discrete choices (resolved catalog tables) and continuous ranges (SI).
+
+    Attributes
+    ----------
+    motors : motor catalog rows (DataFrame).
+    bus_voltages : [V].
+    drives : drive catalog rows (DataFrame).
+    pwm_frequencies : [Hz] or None (each drive's own).
+    pwm_frequency_default : [Hz] for drives without a catalog PWM frequency, or None.
+    inductors : tuple of 'none', 'sized' or catalog names.
+    inductor_table : inductor catalog rows named in ``inductors`` (DataFrame).
+    belt_ratio : (lo, hi) [-].
+    ballscrews : ball-screw catalog rows (DataFrame).
+    springs : tuple of catalog names and/or 'sized'.
+    spring_table : spring catalog rows named in ``springs`` (DataFrame).
+    spring_stiffness : (lo, hi) effective stiffness of a sized pair [N/m] or None.
+    arrangements : tuple of 'RFSEA'/'FSEA'.
+    linkage_b, linkage_c : (lo, hi) [m].
+    drive_on_actuator : bool.
+    estimate_thermal_time_constants : bool.
+    """
+
+    motors: pd.DataFrame
+    bus_voltages: tuple
+    drives: pd.DataFrame
+    pwm_frequencies: tuple | None
+    inductors: tuple
+    inductor_table: pd.DataFrame
+    belt_ratio: tuple
+    ballscrews: pd.DataFrame
+    springs: tuple
+    spring_table: pd.DataFrame
+    spring_stiffness: tuple | None
+    arrangements: tuple
+    linkage_b: tuple
+    linkage_c: tuple
+    drive_on_actuator: bool = False
+    estimate_thermal_time_constants: bool = True
+    pwm_frequency_default: float | None = None
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study.
+
+    Attributes
+    ----------
+    name, description : str.
+    objectives : tuple of :data:`OBJECTIVES`.
+    verify : run the closed-loop bench on the survivors.
+    experiments : bench experiments of the verification.
+    requirements, limits, design : see the classes.
+    file : the study file (or ``"<dict>"``).
+    raw : the (overridden) TOML data as a dict.
+    hash : sha256 of the canonical JSON of ``raw`` (first 16 hex digits).
+    overrides : the ``--set`` overrides applied, as given.
+    """
+
+    name: str
+    description: str
+    objectives: tuple
+    verify: bool
+    experiments: tuple
+    requirements: Requirements
+    limits: Limits
+    design: DesignSpace
+    file: str
+    raw: dict = field(repr=False)
+    hash: str = ""
+    overrides: tuple = ()
+
+
+# --------------------------------------------------------------------------- helpers
+def _suggest(word, choices):
+    m = difflib.get_close_matches(str(word), [str(c) for c in choices], n=2, cutoff=0.5)
+    return f" (did you mean {' or '.join(repr(x) for x in m)}?)" if m else ""
+
+
+class _Ctx:
+    """File name, text (for line numbers) and override keys of the study being read."""
+
+    def __init__(self, file, text, overridden=()):
+        self.file, self.text, self.overridden = file, text or "", set(overridden)
+
+    def line(self, dotted):
+        if dotted in self.overridden or not self.text:
+            return None
+        section, _, key = dotted.partition(".")
+        if not key:  # a top-level key written as a value (``limits = 5``)
+            for i, line in enumerate(self.text.splitlines(), 1):
+                if re.match(rf"^\s*[\"']?{re.escape(section)}[\"']?\s*=", line):
+                    return i
+        in_section = False
+        for i, line in enumerate(self.text.splitlines(), 1):
+            s = line.strip()
+            m = re.match(r"^\[\s*([A-Za-z0-9_.\-]+)\s*\]", s)
+            if m:
+                in_section = m.group(1) == section
+                if in_section and not key:
+                    return i
+                continue
+            if in_section and key and re.match(rf"^[\"']?{re.escape(key)}[\"']?\s*=", s):
+                return i
+        return None
+
+    def error(self, message, key, value=None):
+        return InputError(message, file=self.file, key=key, value=value, line=self.line(key))
+
+
+def parse_override(text):
+    """Parse one ``--set`` override ``section.key=VALUE`` (VALUE in TOML syntax).
+
+    A VALUE that is not valid TOML is taken as a string (``--set study.name=x``).
+
+    Returns
+    -------
+    (list of str, object)
+        The key path and the parsed value.
+    """
+    if "=" not in text:
+        raise InputError("override must look like section.key=VALUE", key="--set", value=text)
+    path, _, value = text.partition("=")
+    path = path.strip()
+    parts = [p for p in path.split(".") if p]
+    if len(parts) != 2:
+        raise InputError("override key must be section.key (e.g. design.bus_voltages)",
+                         key="--set", value=text)
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()
+    return parts, parsed
+
+
+def apply_overrides(raw, overrides):
+    """Return a copy of ``raw`` with ``--set`` overrides applied (strings or (path, value) pairs)."""
+    out = json.loads(json.dumps(raw, default=str))
+    keys = []
+    for item in overrides:
+        parts, value = parse_override(item) if isinstance(item, str) else item
+        table = out.setdefault(parts[0], {})
+        if not isinstance(table, dict):
+            raise InputError("override of a table that is not a table", key=parts[0])
+        table[parts[1]] = value
+        keys.append(".".join(parts))
+    return out, keys
+
+
+def study_hash(raw):
+    """First 16 hex digits of the sha256 of the canonical JSON of a study's data."""
+    blob = json.dumps(raw, sort_keys=True, default=str, separators=(",", ":")).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
+# --------------------------------------------------------------------------- typed values
+def _check_value(ctx, dotted, spec, v):
+    kind = spec.kind
+    bad = lambda what: ctx.error(f"expected {what}", dotted, v)  # noqa: E731
+    if kind == "str":
+        if not isinstance(v, str):
+            raise bad("a string")
+        return v
+    if kind == "bool":
+        if not isinstance(v, bool):
+            raise bad("true or false")
+        return v
+    if kind in ("pos", "nonneg", "number"):
+        if isinstance(v, bool) or not isinstance(v, _NUM) or not np.isfinite(v):
+            raise bad("a number" + (f" [{spec.unit}]" if spec.unit else ""))
+        if kind == "pos" and v <= 0:
+            raise ctx.error("must be > 0", dotted, v)
+        if kind == "nonneg" and v < 0:
+            raise ctx.error("must be >= 0", dotted, v)
+        return float(v)
+    if kind == "range":
+        if isinstance(v, _NUM) and not isinstance(v, bool):
+            v = [v, v]
+        if (not isinstance(v, list) or len(v) != 2
+                or any(isinstance(x, bool) or not isinstance(x, _NUM) for x in v)):
+            raise bad("[min, max] (two numbers" + (f", {spec.unit}" if spec.unit else "") + ") or one number")
+        lo, hi = float(v[0]), float(v[1])
+        if not (np.isfinite(lo) and np.isfinite(hi)) or lo <= 0:
+            raise ctx.error("range bounds must be finite and > 0", dotted, v)
+        if lo > hi:
+            raise ctx.error("inverted range (min > max)", dotted, v)
+        return (lo, hi)
+    if kind == "list_str":
+        if isinstance(v, str):
+            v = [v]
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            raise bad("a list of strings")
+        return list(v)
+    if kind == "list_pos":
+        if isinstance(v, _NUM) and not isinstance(v, bool):
+            v = [v]
+        if (not isinstance(v, list) or not v
+                or any(isinstance(x, bool) or not isinstance(x, _NUM) for x in v)):
+            raise bad("a non-empty list of numbers" + (f" [{spec.unit}]" if spec.unit else ""))
+        if any(x <= 0 or not np.isfinite(x) for x in v):
+            raise ctx.error("every value must be finite and > 0", dotted, v)
+        return tuple(float(x) for x in dict.fromkeys(v))
+    if kind == "points":
+        ok = isinstance(v, list) and len(v) > 0 and all(
+            isinstance(p, list) and len(p) == 2
+            and all(isinstance(x, _NUM) and not isinstance(x, bool) and x >= 0 for x in p) for p in v)
+        if not ok:
+            raise bad("a list of [torque N·m, speed rad/s] pairs, all >= 0")
+        return np.array(v, dtype=float)
+    if kind == "centre":
+        if v == "best":
+            return None
+        if isinstance(v, bool) or not isinstance(v, _NUM):
+            raise bad("'best' or a joint angle in degrees")
+        return float(np.radians(v))
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def _read_sections(ctx, raw):
+    if not isinstance(raw, dict):
+        raise ctx.error("a study must be a TOML table", "study")
+    out = {}
+    for section, table in raw.items():
+        if section not in SCHEMA:
+            raise ctx.error(f"unknown section{_suggest(section, SCHEMA)}", section)
+        if not isinstance(table, dict):
+            raise ctx.error("expected a table", section, table)
+    for section, keys in SCHEMA.items():
+        table = raw.get(section, {})
+        values = {}
+        for key in table:
+            if key not in keys:
+                raise ctx.error(f"unknown key{_suggest(key, keys)}", f"{section}.{key}", table[key])
+        for key, spec in keys.items():
+            dotted = f"{section}.{key}"
+            if key in table:
+                values[key] = _check_value(ctx, dotted, spec, table[key])
+            elif spec.default is REQUIRED:
+                raise ctx.error("required key missing", dotted)
+            elif spec.default is None:
+                values[key] = None
+            else:  # defaults go through the same conversion as given values
+                default = spec.default
+                values[key] = _check_value(ctx, dotted, spec, list(default) if isinstance(default, list)
+                                           else default)
+        out[section] = values
+    return out
+
+
+# --------------------------------------------------------------------------- catalogs
+def _pick_rows(ctx, df, key_col, names, dotted, what):
+    """Rows of a catalog table named in ``names`` (glob patterns allowed), in catalog order."""
+    keys = df[key_col].astype(str).to_numpy()
+    keep = np.zeros(len(df), dtype=bool)
+    for name in names:
+        if any(ch in name for ch in "*?["):
+            hit = np.array([fnmatch.fnmatchcase(k, name) for k in keys], dtype=bool)
+            if not hit.any():
+                raise ctx.error(f"pattern matches no {what}", dotted, name)
+        else:
+            hit = keys == name
+            if not hit.any():
+                raise ctx.error(f"unknown {what}{_suggest(name, keys)}", dotted, name)
+        keep |= hit
+    return keep
+
+
+def _filter(ctx, df, expr, dotted):
+    from sizing import catalog
+    # text columns as object dtype: catalog.filter_table tests ``dtype == object`` for text
+    # (pandas >= 3 reads them as ``str``)
+    view = df.astype({c: object for c in df.columns if pd.api.types.is_string_dtype(df[c])})
+    view.attrs = df.attrs
+    try:
+        sub = catalog.filter_table(view, expr)
+    except InputError as err:
+        raise ctx.error(f"bad filter ({err})", dotted, expr) from None
+    mask = np.zeros(len(df), dtype=bool)
+    mask[df.index.get_indexer(sub.index)] = True
+    return mask
+
+
+def _resolve_design(ctx, d, catalog_path):
+    from sizing import catalog
+
+    motors_df = catalog.load_motors(catalog_path)
+    if not d["motors"] and not d["motor_filter"]:
+        raise ctx.error("empty design space: give design.motors and/or design.motor_filter",
+                        "design.motors", [])
+    keep = np.ones(len(motors_df), dtype=bool)
+    if d["motors"]:
+        keep &= _pick_rows(ctx, motors_df, "key", d["motors"], "design.motors", "motor key")
+    if d["motor_filter"]:
+        keep &= _filter(ctx, motors_df, d["motor_filter"], "design.motor_filter")
+    motors = motors_df[keep].reset_index(drop=True)
+    if len(motors) == 0:
+        raise ctx.error("empty design space: no motor in design.motors passes design.motor_filter",
+                        "design.motor_filter", d["motor_filter"])
+
+    drives_df = catalog.load_drives(catalog_path)
+    drives = drives_df[_pick_rows(ctx, drives_df, "name", d["drives"], "design.drives", "drive")]
+    if len(drives) == 0:
+        raise ctx.error("empty design space: no drive", "design.drives", d["drives"])
+    drives = drives.reset_index(drop=True)
+
+    inductors = tuple(dict.fromkeys(d["inductors"]))
+    if not inductors:
+        raise ctx.error("empty design space: give 'none', 'sized' or a part", "design.inductors", [])
+    ind_df = catalog.load_inductors(catalog_path)
+    names = [n for n in inductors if n not in ("none", "sized")]
+    ind_table = ind_df[_pick_rows(ctx, ind_df, "name", names, "design.inductors", "inductor")] \
+        if names else ind_df.iloc[:0]
+    if names:
+        expanded = [n for n in inductors if n in ("none", "sized")] + list(ind_table["name"])
+        inductors = tuple(dict.fromkeys(expanded))
+    bs_df = catalog.load_ballscrews(catalog_path)
+    if not d["ballscrews"] and not d["ballscrew_filter"]:
+        raise ctx.error("empty design space: give design.ballscrews and/or design.ballscrew_filter",
+                        "design.ballscrews", [])
+    keep = np.ones(len(bs_df), dtype=bool)
+    if d["ballscrews"]:
+        keep &= _pick_rows(ctx, bs_df, "name", d["ballscrews"], "design.ballscrews", "ball screw")
+    if d["ballscrew_filter"]:
+        keep &= _filter(ctx, bs_df, d["ballscrew_filter"], "design.ballscrew_filter")
+    screws = bs_df[keep].reset_index(drop=True)
+    if len(screws) == 0:
+        raise ctx.error("empty design space: no ball screw in design.ballscrews passes "
+                        "design.ballscrew_filter", "design.ballscrew_filter", d["ballscrew_filter"])
+
+    springs = tuple(dict.fromkeys(d["springs"]))
+    if not springs:
+        raise ctx.error("empty design space: no spring", "design.springs", [])
+    sp_df = catalog.load_springs(catalog_path)
+    names = [n for n in springs if n != "sized"]
+    sp_table = sp_df[_pick_rows(ctx, sp_df, "name", names, "design.springs", "spring")] \
+        if names else sp_df.iloc[:0]
+    if "sized" in springs and d["spring_stiffness"] is None:
+        raise ctx.error("springs = 'sized' needs design.spring_stiffness = [min, max] [N/m]",
+                        "design.spring_stiffness")
+    arrangements = tuple(dict.fromkeys(d["arrangements"]))
+    for a in arrangements:
+        if a not in ARRANGEMENTS:
+            raise ctx.error(f"unknown arrangement{_suggest(a, ARRANGEMENTS)}", "design.arrangements", a)
+    if not arrangements:
+        raise ctx.error("empty design space: no arrangement", "design.arrangements", [])
+    return DesignSpace(
+        motors=motors, bus_voltages=d["bus_voltages"], drives=drives,
+        pwm_frequencies=d["pwm_frequencies"], inductors=inductors,
+        inductor_table=ind_table.reset_index(drop=True), belt_ratio=d["belt_ratio"],
+        ballscrews=screws, springs=springs, spring_table=sp_table.reset_index(drop=True),
+        spring_stiffness=d["spring_stiffness"], arrangements=arrangements,
+        linkage_b=d["linkage_b"], linkage_c=d["linkage_c"], drive_on_actuator=d["drive_on_actuator"],
+        estimate_thermal_time_constants=d["estimate_thermal_time_constants"],
+        pwm_frequency_default=d["pwm_frequency_default"])
+
+
+def _read_duty_cycle(ctx, path, base):
+    """Read a duty-cycle CSV (time_s, angle_rad, torque_Nm); errors name the CSV file, line and column."""
+    p = Path(path)
+    if not p.is_absolute():
+        p = Path(base).parent / p
+    if not p.is_file():
+        raise ctx.error("duty-cycle file not found", "requirements.duty_cycle_csv", path)
+    fname = str(p)
+    lines = p.read_text(encoding="utf-8").splitlines()
+    skip = 0
+    while skip < len(lines) and (lines[skip].lstrip().startswith("#") or not lines[skip].strip()):
+        skip += 1
+    try:
+        raw = pd.read_csv(p, skiprows=skip, dtype=str, keep_default_na=False, skip_blank_lines=False)
+    except Exception as err:  # noqa: BLE001 - any parse error is bad input
+        raise InputError(f"unreadable CSV ({err})".replace("\n", " "), file=fname) from None
+    header_line = skip + 1
+    need = ["time_s", "angle_rad", "torque_Nm"]
+    for c in need:
+        if c not in raw.columns:
+            raise InputError(f"duty-cycle CSV lacks column '{c}'{_suggest(c, raw.columns)}", file=fname,
+                             line=header_line, key=c)
+    out = {}
+    for c in need:
+        cells = raw[c].astype(str).str.strip()
+        values = pd.to_numeric(cells.where(cells != "", None), errors="coerce").to_numpy(dtype=float)
+        for i, (cell, v) in enumerate(zip(cells, values)):  # loop over rows of one small file
+            if cell == "":
+                raise InputError("missing value", file=fname, line=header_line + 1 + i, key=c)
+            if not np.isfinite(v):
+                raise InputError("not a finite number (units belong in the column name)", file=fname,
+                                 line=header_line + 1 + i, key=c, value=cell)
+        out[c] = values
+    df = pd.DataFrame(out)
+    if len(df) < 2:
+        raise InputError(f"a duty cycle needs at least 2 rows, got {len(df)}", file=fname)
+    bad = np.flatnonzero(np.diff(df["time_s"].to_numpy()) <= 0)
+    if len(bad):
+        i = int(bad[0]) + 1
+        raise InputError(f"time_s must increase (previous row {df['time_s'].iloc[i - 1]:g} s)", file=fname,
+                         line=header_line + 1 + i, key="time_s", value=float(df["time_s"].iloc[i]))
+    return df
+
+
+def duty_cycle_requirements(duty, points, continuous, range_rad):
+    """Fold a duty cycle (time, angle, torque) into the torque-speed points, continuous torque, range.
+
+    Each sample ``(|torque|, |speed|)`` (speed by central differences of the angle)
+    becomes a torque-speed point that must be met *anywhere* in the range (conservative:
+    the linkage ratio at the sample's own angle is not used); only the samples on the
+    upper-right hull of the cloud (not dominated in both torque and speed) are kept.
+    The continuous torque becomes at least the cycle's RMS torque (equal Joule heat,
+    steady state), the range at least the cycle's angle span.
+
+    Returns
+    -------
+    points : ndarray (m, 2) [N·m, rad/s]; continuous : float [N·m]; range_rad : float [rad].
+    """
+    t = duty["time_s"].to_numpy()
+    th = duty["angle_rad"].to_numpy()
+    tau = np.abs(duty["torque_Nm"].to_numpy())
+    omega = np.abs(np.gradient(th, t))
+    cloud = np.column_stack([tau, omega])
+    # keep samples no other sample beats in both torque and speed
+    dominated = np.any((cloud[None, :, 0] >= cloud[:, None, 0]) & (cloud[None, :, 1] >= cloud[:, None, 1])
+                       & ((cloud[None, :, 0] > cloud[:, None, 0]) | (cloud[None, :, 1] > cloud[:, None, 1])),
+                       axis=1)
+    hull = np.unique(cloud[~dominated], axis=0)
+    rms = float(np.sqrt(np.trapezoid(tau**2, t) / (t[-1] - t[0])))
+    return (np.vstack([points, hull]), max(continuous, rms), max(range_rad, float(np.ptp(th))))
+
+
+# --------------------------------------------------------------------------- entry points
+def load_study(source, overrides=(), catalog_path=None):
+    """Read, override and validate a study.
+
+    Parameters
+    ----------
+    source : str, Path, dict or Study
+        A TOML file, or the study's data as a dict (keys as in the file).
+    overrides : iterable of str
+        ``section.key=VALUE`` strings, VALUE in TOML syntax (``design.bus_voltages=[48]``).
+    catalog_path : str or Path, optional
+        Catalog folder (default: the repository's ``catalogs/``).
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    InputError
+        For any problem, naming the file, the key and the value.
+    """
+    if isinstance(source, Study):
+        if not overrides:
+            return source
+        source = source.raw if source.file == "<dict>" else Path(source.file)
+    if isinstance(source, dict):
+        file, text, raw = "<dict>", "", source
+    else:
+        file = str(source)
+        p = Path(source)
+        if not p.is_file():
+            raise InputError("study file not found", file=file)
+        text = p.read_text(encoding="utf-8")
+        try:
+            raw = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            m = re.search(r"line (\d+)", str(err))
+            raise InputError(f"not valid TOML ({err})", file=file,
+                             line=int(m.group(1)) if m else None) from None
+    raw, over_keys = apply_overrides(raw, overrides)
+    ctx = _Ctx(file, text, over_keys)
+    v = _read_sections(ctx, raw)
+
+    s = v["study"]
+    objectives = tuple(dict.fromkeys(s["objectives"]))
+    if not objectives:
+        raise ctx.error("give at least one objective", "study.objectives", [])
+    for o in objectives:
+        if o not in OBJECTIVES:
+            raise ctx.error(f"unknown objective{_suggest(o, OBJECTIVES)}", "study.objectives", o)
+
+    experiments = tuple(dict.fromkeys(s["experiments"]))
+    known = ("sysid", "force-response", "swing", "lift", "efficiency", "spec")
+    for e in experiments:
+        if e not in known:
+            raise ctx.error(f"unknown experiment{_suggest(e, known)}", "study.experiments", e)
+
+    r = v["requirements"]
+    points = r["torque_speed_points"]
+    if points is None:
+        points = np.array([[r["peak_joint_torque_Nm"], 0.0], [0.0, r["max_joint_speed_rad_s"]]])
+    duty = None
+    range_rad = float(np.radians(r["range_of_motion_deg"]))
+    continuous = r["continuous_joint_torque_Nm"]
+    if r["duty_cycle_csv"] is not None:
+        duty = _read_duty_cycle(ctx, r["duty_cycle_csv"], file if file != "<dict>" else ".")
+        points, continuous, range_rad = duty_cycle_requirements(duty, points, continuous, range_rad)
+    if range_rad >= np.pi:
+        raise ctx.error("range of motion must be < 180 deg for a triangle linkage",
+                        "requirements.range_of_motion_deg", float(np.degrees(range_rad)))
+    requirements = Requirements(
+        peak_torque=float(max(r["peak_joint_torque_Nm"], points[:, 0].max())),
+        max_speed=float(max(r["max_joint_speed_rad_s"], points[:, 1].max())), points=points,
+        continuous_torque=continuous, range_of_motion=range_rad, range_centre=r["range_centre"],
+        force_bandwidth=r["force_bandwidth_Hz"], duty_cycle=duty)
+
+    lim = v["limits"]
+    limits = Limits(T_amb=lim["ambient_C"], T_w_max=lim["max_winding_temperature_C"],
+                    ripple_max=lim["max_ripple_A"], screw_static_safety=lim["screw_static_safety"],
+                    screw_buckling_safety=lim["screw_buckling_safety"],
+                    spring_force_safety=lim["spring_force_safety"], design_margin=lim["design_margin"])
+    if limits.T_w_max is not None and limits.T_w_max <= limits.T_amb:
+        raise ctx.error("max winding temperature must exceed the ambient",
+                        "limits.max_winding_temperature_C", limits.T_w_max)
+
+    design = _resolve_design(ctx, v["design"], catalog_path)
+    if "sized" in design.inductors and limits.ripple_max is None:
+        raise ctx.error("inductors = 'sized' needs limits.max_ripple_A (the sizing target)",
+                        "limits.max_ripple_A")
+    return Study(name=s["name"], description=s["description"], objectives=objectives,
+                 verify=s["verify"], experiments=experiments, requirements=requirements, limits=limits, design=design,
+                 file=file, raw=raw, hash=study_hash(raw),
+                 overrides=tuple(str(o) if isinstance(o, str) else ".".join(o[0]) + "=" + repr(o[1])
+                                 for o in overrides))
+
+
+def key_error(study, message, key, value=None):
+    """An InputError about ``key`` of a loaded study, with the line where the file writes it."""
+    text = ""
+    if study.file != "<dict>":
+        try:
+            text = Path(study.file).read_text(encoding="utf-8")
+        except OSError:
+            text = ""
+    overridden = {o.partition("=")[0].strip() for o in study.overrides}
+    return _Ctx(study.file, text, overridden).error(message, key, value)
+
+
+def schema_markdown():
+    """The schema as a Markdown table (used by docs/study.md)."""
+    rows = ["| key | type | unit | default | meaning |", "|---|---|---|---|---|"]
+    for section, keys in SCHEMA.items():
+        for key, spec in keys.items():
+            default = "required" if spec.default is REQUIRED else repr(spec.default)
+            rows.append(f"| `{section}.{key}` | {spec.kind} | {spec.unit} | {default} | {spec.doc} |")
+    return "\n".join(rows)
