@@ -239,6 +239,20 @@ def load_table(table: str, path=None) -> pd.DataFrame:
     return df
 
 
+def _ragged_line(lines, skip):
+    """(1-based file line, its field count, the header's) of the first row whose field
+    count differs from the header's, or (None, None, None)."""
+    import csv
+    rows = csv.reader(lines[skip:])
+    header = next(rows, None)
+    if header is None:
+        return None, None, None
+    for offset, row in enumerate(rows, start=skip + 2):
+        if row and len(row) != len(header):
+            return offset, len(row), len(header)
+    return None, None, None
+
+
 def _load_table(table: str, p: Path, text: str) -> pd.DataFrame:
     schema = TABLES[table]
     fname = str(p)
@@ -249,6 +263,10 @@ def _load_table(table: str, p: Path, text: str) -> pd.DataFrame:
     try:
         raw = pd.read_csv(io.StringIO("\n".join(lines[skip:])), dtype=str, keep_default_na=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as err:
+        line, n_fields, n_header = _ragged_line(lines, skip)
+        if line is not None:
+            raise InputError(f"row has {n_fields} fields, the header has {n_header}", file=fname,
+                             line=line) from None
         raise InputError(f"not a readable CSV ({err})".replace("\n", " "), file=fname) from None
     header_line = skip + 1  # 1-based line of the header; data row i is on header_line + 1 + i
     cols = {c.name: c for c in schema.cols}

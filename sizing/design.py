@@ -483,6 +483,8 @@ def _broadcast_dataclass(obj, n):
         v = getattr(obj, f.name)
         if isinstance(v, str):
             values[f.name] = v
+        elif isinstance(v, np.ndarray) and v.dtype.kind in "US":  # per-candidate keys/sources
+            values[f.name] = np.broadcast_to(v, (n,))
         else:
             values[f.name] = _arr(v, n)
     return type(obj)(**values)

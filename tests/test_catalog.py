@@ -43,9 +43,9 @@ def tmp_catalogs(tmp_path):
 # Source row counts: motors/SOURCE.md (640 + 237 + 148 + 9 + 2 + 1); components/SOURCE.md
 # (HIWIN 64, TBI 27, THK 3 of which 1 truncated and skipped; Optibelt 1861 ratings, 117 pulleys;
 # 10 drives + the UT-SEA's Elmo; 5 inductors + the UT-SEA's; 8 actuators + 4 UT_SEA.md rows
-# not already in the file; Table 37: 6 belt profiles).
+# not already in the file; Table 37: 6 belt profiles). Ball screws + 1: the UT-SEA 10x3 row (assumed ratings).
 @pytest.mark.parametrize("table, n", [
-    ("motors", 1037), ("ballscrews", 64 + 27 + 2), ("belt_ratings", 1861), ("pulleys", 117),
+    ("motors", 1037), ("ballscrews", 64 + 27 + 2 + 1), ("belt_ratings", 1861), ("pulleys", 117),
     ("drives", 11), ("inductors", 6), ("springs", 1), ("actuators", 12), ("belts", 6),
     ("belt_width_factors", 28),
 ])

@@ -283,6 +283,16 @@ def build_ballscrews(src: Path):
                           "assumption: dn_limit 70000 mm*rpm (THK limit not in the transcribed source)"]}
         rows.append(out)
 
+    # the UT-SEA's own screw: lead from the later model, the rest assumed (no vendor row has a 3 mm lead)
+    rows.append({"name": "UT-SEA 10x3 (assumed)", "vendor": "assumption", "series": "miniature ground screw, driven nut",
+                 "process": "ground", "d_nominal_mm": 10.0, "lead_mm": 3.0, "d_actual_mm": math.nan,
+                 "d_root_mm": 8.0, "ball_dia_mm": 2.0, "nut_length_mm": 30.0, "nut_od_mm": 26.0,
+                 "flange_od_mm": math.nan, "Ca_N": 3900.0, "C0a_N": 6700.0, "rigidity_N_per_um": math.nan,
+                 "nut_mass_kg": 0.06, "n_max_rpm": math.nan, "dn_limit_mm_rpm": 90000.0, "data_flags": "",
+                 "source": ("[later model] lead 3 mm (UT_SEA.md); assumption: diameter, ratings, nut size and mass "
+                            "of a typical 10 x 3 ground miniature screw (same values as studies/ut_sea.toml)"),
+                 "_notes": ["assumption: dn_limit 90000 mm*rpm as HIWIN ground screws (catalogue s.3.7.6)"]})
+
     # ball diameter where not given: nearest same-lead row with a known ball diameter
     known = [(r["lead_mm"], r["d_nominal_mm"], r["ball_dia_mm"], r["name"]) for r in rows
              if not math.isnan(r["ball_dia_mm"])]

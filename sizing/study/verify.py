@@ -98,12 +98,7 @@ def build_plant(combos, study, N_p, b, c, ev, names=()):
                               R_dc=np.where(has_ind, combos.inductor.R_dc, 0.0),
                               I_sat=combos.inductor.I_sat, mass=np.where(has_ind, combos.inductor.mass, 0.0))
     linkage = LinkageParams(b=np.asarray(b, dtype=float), c=np.asarray(c, dtype=float))
-    # one key/source string for the batch (design._broadcast_dataclass broadcasts every
-    # non-str field to float)
-    motor = combos.motor
-    motor = type(motor)(**{f: (",".join(sorted(set(map(str, np.atleast_1d(getattr(motor, f))))))
-                               if f in ("key", "source") else getattr(motor, f))
-                           for f in motor.__dataclass_fields__})
+    motor = combos.motor  # per-candidate keys stay per candidate
     return plant_from_components(
         motor, drive, combos.V_bus, belt, screw, spring, linkage, arrangement=combos.rfsea,
         inductor=inductor, J_nut=ev["J_nut"], m_housing=m_housing, m_output=m_output,
