@@ -1,0 +1,149 @@
+"""Bad input, tried systematically: every file of the corpus in tests/bad_inputs/ goes through
+``sizing run`` and must give ONE line naming the file, the key (and line where the parser
+knows it) and the offending value, exit code 2, no traceback, and no output that looks
+like a result.
+
+The corpus:
+
+* ``*.toml`` (except ``valid_*``): study files, each one defect away from
+  ``valid_base.toml``. Leading comments say what the message must contain:
+  ``# expect: FRAGMENT`` (one or more), ``# file: NAME`` (the file the message must
+  name, default: the study file itself), ``# args: ...`` (extra command-line
+  arguments). A line marked ``<-- bad`` must be named as ``NAME.toml:LINE``.
+* ``catalog_<table>__<defect>.csv``: a catalog table with one defect; the test copies
+  ``catalogs/`` and puts the file in place of ``<table>.csv`` (``--catalogs``), then
+  runs ``valid_base.toml``. Expected fragments in the same ``# expect:`` comments.
+* ``duty_*.csv``: trajectory (duty-cycle) files used by ``duty_*.toml``.
+* ``valid_*.toml``: valid studies (the base of the corpus; one with every optional key
+  left out), which must run.
+"""
+
+from __future__ import annotations
+
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sizing.catalog import catalog_dir
+from sizing.cli import main
+from sizing.errors import InputError
+from sizing.study.outdir import MARKER
+
+CORPUS = Path(__file__).resolve().parent / "bad_inputs"
+VALID = CORPUS / "valid_base.toml"
+CASES = sorted(p for p in CORPUS.iterdir()
+               if (p.suffix == ".toml" and not p.name.startswith("valid_")) or p.name.startswith("catalog_"))
+
+#: Every kind of defect the issue lists, by file-name prefix.
+CATEGORIES = {
+    "TOML syntax errors": ("syntax_",), "missing sections or keys": ("missing_",),
+    "unknown keys / sections / catalog names": ("unknown_",), "wrong types": ("type_",),
+    "units given as strings": ("units_",), "negative or zero values": ("negative_", "zero_"),
+    "NaN / inf": ("nan_", "inf_"), "inverted or empty ranges": ("inverted_", "empty_"),
+    "catalog files (missing columns, bad rows)": ("catalog_",),
+    "requirements no design can meet": ("infeasible_",), "trajectory CSVs": ("duty_",),
+}
+
+
+def _meta(path: Path) -> dict:
+    meta = {"expect": [], "file": None, "args": []}
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if not line.startswith("#"):
+            break
+        body = line[1:].strip()
+        for tag in ("expect", "file", "args"):
+            if body.startswith(f"{tag}:"):
+                value = body[len(tag) + 1:].strip()
+                if tag == "expect":
+                    meta["expect"].append(value)
+                elif tag == "args":
+                    meta["args"] = shlex.split(value)
+                else:
+                    meta["file"] = value
+    return meta
+
+
+def _marked_line(path: Path) -> int | None:
+    for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        if "<-- bad" in line and not line.startswith("#"):
+            return i
+    return None
+
+
+def _result_like(out: Path) -> list[str]:
+    """Entries of the output folder other than dotfiles and the directory marker."""
+    if not out.exists():
+        return []
+    return sorted(p.name for p in out.iterdir() if not p.name.startswith(".") and p.name != MARKER)
+
+
+def _argv(case: Path, tmp_path: Path, out: Path) -> tuple[list[str], str]:
+    """Command line for a case and the file name the message must contain."""
+    meta = _meta(case)
+    if case.name.startswith("catalog_"):
+        table = case.stem.split("__")[0][len("catalog_"):]
+        cat = tmp_path / "catalogs"
+        cat.mkdir()
+        for f in catalog_dir().glob("*.csv"):
+            shutil.copy(f, cat / f.name)
+        assert (cat / f"{table}.csv").exists(), f"no catalog table {table}"
+        shutil.copy(case, cat / f"{table}.csv")
+        return ["run", str(VALID), "--catalogs", str(cat), "--out", str(out)], f"{table}.csv"
+    return ["run", str(case), "--out", str(out), *meta["args"]], meta["file"] or case.name
+
+
+def test_corpus_is_large_and_covers_every_kind_of_defect():
+    assert len(CASES) >= 30
+    for what, prefixes in CATEGORIES.items():
+        assert any(p.name.startswith(prefixes) for p in CASES), what
+    for case in CASES:
+        assert _meta(case)["expect"], f"{case.name}: no '# expect:' line"
+
+
+@pytest.mark.parametrize("valid", sorted(CORPUS.glob("valid_*.toml")), ids=lambda p: p.stem)
+def test_the_valid_studies_of_the_corpus_run(valid, tmp_path, capsys):
+    """valid_base.toml: so that each case fails because of its one defect;
+    valid_defaults.toml: every optional key may be left out."""
+    out = tmp_path / "out"
+    assert main(["run", str(valid), "--out", str(out)]) == 0, capsys.readouterr().err
+    assert (out / "candidates.parquet").exists()
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda p: p.stem)
+def test_bad_input_gives_one_line_exit_2_and_no_result(case, tmp_path, capsys):
+    out = tmp_path / "out"
+    argv, fname = _argv(case, tmp_path, out)
+    rc = main(argv)
+    cap = capsys.readouterr()
+    lines = cap.err.strip().splitlines()
+    assert "Traceback" not in cap.err + cap.out
+    assert rc == 2, cap.err
+    assert len(lines) == 1, cap.err
+    msg = lines[0]
+    assert msg.startswith("sizing: error: "), msg
+    assert fname in msg, f"file {fname} not named: {msg}"
+    line = _marked_line(case)
+    if line is not None:
+        assert f"{case.name}:{line}" in msg, f"line {line} not named: {msg}"
+    for fragment in _meta(case)["expect"]:
+        assert fragment in msg, f"{fragment!r} not in: {msg}"
+    assert _result_like(out) == [], f"left {_result_like(out)} in the output folder"
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    with pytest.raises(InputError, match="peak_joint_torque_Nm"):
+        main(["--debug", "run", str(CORPUS / "negative_peak_torque.toml"), "--out", str(tmp_path / "o")])
+
+
+def test_a_real_process_exits_2_with_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-c", "import sys; from sizing.cli import main; sys.exit(main())",
+                        "run", str(CORPUS / "unknown_key_typo.toml"), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert "did you mean 'peak_joint_torque_Nm'" in r.stderr
+    assert not (tmp_path / "o").exists() or _result_like(tmp_path / "o") == []
