@@ -7,10 +7,12 @@ Not a test: run by hand.
     .venv/bin/python benchmarks/bench_scale.py --modes 1,2       # without Dask
     .venv/bin/python benchmarks/bench_scale.py --repeat 3        # best of 3 per mode (busy machine)
 
-The work per chunk is the real study's stages 1-3 on that chunk's combinations
-(:func:`sizing_chunk`): enumerate (once per process), screen (vectorised), optimise
-the survivors (``min_mass``, batched geometric program in cvxpy); closed-loop
-verification is left out so that the benchmark runs in minutes. The study
+The work per chunk is the pipeline's real per-chunk function
+(:func:`sizing.study.pipeline.chunk_table`, through :func:`sizing_chunk`): enumerate
+only the chunk's combinations, screen (vectorised), optimise the survivors
+(``min_mass``, batched geometric program in cvxpy) and record their rows, as
+``sizing run`` does; closed-loop verification is switched off in the study
+(``study.verify = false``) so that the benchmark runs in minutes. The study
 (:data:`STUDY`): every maxon motor of the catalog x 2 bus voltages x the Elmo drive
 x a sized inductor x every ball screw with lead >= 2 mm x a sized spring x RFSEA,
 about 118 000 combinations.
@@ -71,52 +73,30 @@ RSS_ENV = "SIZING_BENCH_RSS_DIR"
 _CACHE: dict = {}
 
 
-def _enumerated(raw):
-    """The loaded study and all its combinations, once per process."""
-    from sizing.study.enumerate import enumerate_combinations
+def _study(raw):
+    """The loaded study, once per process."""
     from sizing.study.spec import load_study, study_hash
 
     key = study_hash(raw)
     if key not in _CACHE:
         _CACHE.clear()
-        study = load_study(raw)
-        _CACHE[key] = (study, enumerate_combinations(study))
+        _CACHE[key] = load_study(raw)
     return _CACHE[key]
 
 
 def sizing_chunk(chunk):
-    """Stages 1-3 of the study on combinations ``chunk.start .. chunk.stop - 1``.
+    """The pipeline's real per-chunk function (:func:`sizing.study.pipeline.chunk_table`:
+    enumerate, screen, optimise, verify -- skipped here, ``study.verify = false``) on
+    combinations ``chunk.start .. chunk.stop - 1``; ``chunk.context``: the study's data (dict).
+    Also writes this process's peak RSS and CPU time to a side file."""
+    from sizing.study.pipeline import chunk_table
 
-    ``chunk.context``: the study's data (dict). One row per combination: screen verdict
-    and reason, optimiser verdict and reason, the optimum (belt ratio, b, c) and mass.
-    """
-    from sizing.study import optimise as opt
-    from sizing.study.enumerate import take_fields
-    from sizing.study.screen import screen
-
-    study, combos = _enumerated(chunk.context)
-    idx = np.arange(chunk.start, chunk.stop)
-    sub = combos.take(idx)
-    sr = screen(sub, study)
-    n = idx.size
-    cols = {k: np.full(n, np.nan) for k in ("belt_ratio", "linkage_b_m", "linkage_c_m", "mass_kg")}
-    ok = np.zeros(n, dtype=bool)
-    why = np.full(n, "", dtype=object)
-    p = np.flatnonzero(sr.passed)
-    if p.size:
-        r = opt.optimise(sub.take(p), study, "min_mass", take_fields(sr.drivetrain, p))
-        cols["belt_ratio"][p], cols["linkage_b_m"][p], cols["linkage_c_m"][p] = r.N_p, r.b, r.c
-        cols["mass_kg"][p] = r.exact["mass"]
-        ok[p] = r.ok
-        why[p] = [str(x) for x in r.reason]
+    out = chunk_table(_study(chunk.context), chunk.start, chunk.stop)
     rss_dir = os.environ.get(RSS_ENV)
     if rss_dir:
         ru = resource.getrusage(resource.RUSAGE_SELF)
         Path(rss_dir, f"rss-{os.getpid()}").write_text(f"{ru.ru_maxrss} {ru.ru_utime + ru.ru_stime}")
-    return pd.DataFrame({"combination": idx.astype(np.int64), "motor": sub.label("motor").astype(str),
-                         "screw": sub.label("screw").astype(str), "screen_passed": sr.passed,
-                         "screen_reason": [str(x) for x in sr.reason], "optimise_ok": ok,
-                         "optimise_reason": why, **cols})
+    return out
 
 
 def one(mode, chunk_size, out, n):
@@ -150,7 +130,7 @@ def one(mode, chunk_size, out, n):
     workers = [p.read_text().split() for p in Path(rss_dir).glob("rss-*") if int(p.name[4:]) != os.getpid()]
     worker_cpu = sum(float(w[1]) for w in workers)
     workers = [int(w[0]) for w in workers]
-    df = pd.read_parquet(path, columns=["screen_passed", "optimise_ok"])
+    df = pd.read_parquet(path, columns=["stage"])
     print(json.dumps({
         "mode": mode, "n": n, "chunk_size": plan.chunk_size, "n_chunks": plan.n_chunks,
         "startup_s": t1 - t0, "run_s": t2 - t1, "complete": st.complete,
@@ -158,7 +138,8 @@ def one(mode, chunk_size, out, n):
         "parent_cpu_s": sum(resource.getrusage(resource.RUSAGE_SELF)[:2]),
         "worker_cpu_s": worker_cpu,
         "worker_mb": max(workers) / 1024 if workers else None,
-        "screened": int(df["screen_passed"].sum()), "optimised": int(df["optimise_ok"].sum()),
+        "screened": int((df["stage"] != "screen").sum()), "optimised": int((df["stage"] != "screen").sum()
+                                                                          - (df["stage"] == "optimise").sum()),
         "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16]}))
 
 
@@ -166,7 +147,9 @@ def _probe(_=None):
     """The heaviest chunk of the benchmark (chunk 0, 206 survivors), computed once [s]."""
     from sizing.study import chunks
 
-    plan = chunks.plan_chunks(_enumerated(STUDY)[1].n, 2048)
+    from sizing.study.enumerate import count_combinations
+
+    plan = chunks.plan_chunks(count_combinations(_study(STUDY)), 2048)
     t = time.perf_counter()
     sizing_chunk(plan.chunk(0, STUDY))
     return time.perf_counter() - t
@@ -204,7 +187,9 @@ def main(argv=None):
         return 0
     load0 = os.getloadavg()[0]
     cores0 = free_cores()
-    n = _enumerated(STUDY)[1].n  # here, not in the measured runs
+    from sizing.study.enumerate import count_combinations
+
+    n = count_combinations(_study(STUDY))  # here, not in the measured runs
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for mode in a.modes.split(","):

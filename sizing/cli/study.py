@@ -24,15 +24,28 @@ def _fmt(v, unit="", digits=4):
               help="Progress bars per stage (default: only on a terminal).")
 @click.option("--catalogs", "catalog_path", type=click.Path(), default=None,
               help="Catalog folder (default: the repository's catalogs/).")
-@click.option("--workers", type=click.IntRange(min=1), default=None,
-              help="Processes for the closed-loop verification (default: one per CPU, at most 4).")
-def run(study, out_dir, overrides, force, progress, catalog_path, workers):
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes on this machine, each computing chunks of candidates.")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Run the chunks on a Dask distributed cluster (pip install 'sizing[dask]').")
+@click.option("--chunk-size", type=click.IntRange(min=1), default=None,
+              help="Candidates per chunk (default: from free memory; kept from the manifest on resume).")
+@click.option("--resume/--no-resume", default=True, show_default=True,
+              help="Carry on an interrupted run of the same study in --out (--no-resume: start over).")
+def run(study, out_dir, overrides, force, progress, catalog_path, workers, scheduler, chunk_size, resume):
     """Size actuators for the requirements of STUDY.toml: enumerate, screen, optimise,
-    verify in closed loop, rank; print the best design and write the results."""
-    from sizing.study import run_study
+    verify in closed loop, rank; print the best design and write the results.
 
-    _, summary = run_study(study, out_dir=out_dir, overrides=overrides, progress=progress, force=force,
-                           catalog_path=catalog_path, workers=workers)
+    The candidates are computed in chunks, each written to DIR/parts as it finishes;
+    a run stopped at any point (Ctrl-C, SIGTERM, SIGKILL) resumes when rerun."""
+    from sizing.study import chunks, run_study
+
+    try:
+        _, summary = run_study(study, out_dir=out_dir, overrides=overrides, progress=progress, force=force,
+                               catalog_path=catalog_path, workers=workers, scheduler=scheduler,
+                               chunk_size=chunk_size, resume=resume, return_table=False)
+    except chunks.WorkerDied as err:  # one line, like bad input; the finished parts are kept
+        raise click.ClickException(str(err)) from None
     c = summary["counts"]
     click.echo(f"study {summary['study']} ({summary['study_hash']}): {c['combinations']} combinations, "
                f"{c['screened_out']} screened out, {c['optimised']} optimised, {c['verified']} verified, "
@@ -54,5 +67,9 @@ def run(study, out_dir, overrides, force, progress, catalog_path, workers):
                    f"speed {_fmt(best['max_joint_speed_rad_s'], 'rad/s')}, continuous "
                    f"{_fmt(best['continuous_joint_torque_Nm'], 'N·m')}, "
                    f"{_fmt(best['power_to_weight_W_per_kg'], 'W/kg')}, bandwidth {_fmt(best['force_bandwidth_Hz'], 'Hz')}")
+    ch = summary.get("chunks") or {}
+    if ch:
+        click.echo(f"chunks: {ch['n_chunks']} of {ch['chunk_size']} candidates ({ch['computed']} computed, "
+                   f"{ch['reused']} reused from an earlier run)")
     if out_dir is not None:
         click.echo(f"results in {out_dir}")

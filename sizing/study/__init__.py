@@ -11,7 +11,9 @@ Stages, one module each, data flowing one way:
 
 :mod:`~sizing.study.actuator` holds the exact models every stage evaluates
 candidates with; :mod:`~sizing.study.pipeline` chains the stages
-(:func:`run_study`), as ``sizing run STUDY.toml --out DIR`` does.
+(:func:`run_study`), as ``sizing run STUDY.toml --out DIR`` does, in chunks of
+candidates (:mod:`~sizing.study.chunks`: workers, Dask, resume) written to an output
+folder claimed with :mod:`~sizing.study.outdir`.
 """
 
 from sizing.study.pipeline import run_study

@@ -178,12 +178,26 @@ def _spring_axis(study):
     return names, kind, out
 
 
-def enumerate_combinations(study):
-    """All discrete combinations of a study's design space (stage 1).
+def count_combinations(study):
+    """Number of discrete combinations of a study's design space (product of the axis lengths)."""
+    d = study.design
+    n = 1
+    for k in (len(d.motors), len(d.bus_voltages), len(_drive_axis(study)["name"]),
+              len(d.pwm_frequencies) if d.pwm_frequencies else 1, len(d.inductors),
+              len(_screw_axis(study)["name"]), len(_spring_axis(study)[0]), len(d.arrangements)):
+        n *= int(k)
+    return n
+
+
+def enumerate_combinations(study, start=None, stop=None):
+    """All discrete combinations of a study's design space (stage 1), or those numbered
+    ``start <= i < stop`` (the same rows, in the same C order, as a slice of the whole).
 
     Parameters
     ----------
     study : sizing.study.spec.Study
+    start, stop : int, optional
+        Range of combination numbers (default: all).
 
     Returns
     -------
@@ -214,7 +228,10 @@ def enumerate_combinations(study):
         "screw": list(screws["name"]), "spring": spring_names, "arrangement": list(d.arrangements),
     }
     shape = tuple(len(labels[a]) for a in AXES)
-    grid = np.indices(shape).reshape(len(AXES), -1)
+    n_total = int(np.prod(shape, dtype=np.int64))
+    lo = 0 if start is None else max(int(start), 0)
+    hi = n_total if stop is None else min(int(stop), n_total)
+    grid = np.stack(np.unravel_index(np.arange(lo, max(hi, lo), dtype=np.int64), shape)).reshape(len(AXES), -1)
     index = {a: grid[i] for i, a in enumerate(AXES)}
     n = grid.shape[1]
 

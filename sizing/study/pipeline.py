@@ -5,6 +5,12 @@ the candidate table (pandas) and the summary (a JSON-ready dict) and, with an
 output folder, writes ``candidates.parquet`` (and ``candidates.csv`` for small
 studies), ``summary.json``, ``pareto.png`` and ``funnel.png``.
 
+Stages 1-4 run per chunk of combinations (:func:`study_chunk`, through
+:func:`sizing.study.chunks.run_chunks`: in this process, in ``workers`` processes or on
+a Dask cluster), each chunk streamed to ``DIR/parts`` as it finishes, so a stopped run
+resumes; stage 5 (ranks, Pareto set, best design) runs over the whole table once every
+chunk is there (docs/scale.md).
+
 Counts in the summary (``counts``):
 
 - ``combinations``: discrete combinations enumerated;
@@ -30,10 +36,9 @@ import pandas as pd
 from sizing import __version__
 from sizing.errors import InputError
 from sizing.study import actuator as act
-from sizing.study import figures, outdir, rank as rank_mod
-from sizing.study import optimise as opt
+from sizing.study import chunks, figures, outdir, rank as rank_mod
 from sizing.study import verify as ver
-from sizing.study.enumerate import AXES, enumerate_combinations, take_fields
+from sizing.study.enumerate import AXES, count_combinations, enumerate_combinations, take_fields
 from sizing.study.screen import CHECKS, screen
 from sizing.study.spec import OBJECTIVES, key_error, load_study
 
@@ -115,123 +120,336 @@ def _study_value(study, key):
     return v
 
 
+#: Peak memory one candidate needs while its chunk is computed [bytes], for the automatic
+#: chunk size (:func:`sizing.study.chunks.plan_chunks`): the executor's default, kept as an
+#: upper bound (a one-process run of studies/ut_sea_knee.toml in chunks of 2520, bench
+#: included, peaks far lower per candidate; see docs/scale.md).
+BYTES_PER_CANDIDATE = 64 * 1024
+
+#: Columns read back from the parts for the whole-table ranking and the summary.
+LIGHT_COLUMNS = ["combination", "objective", "stage", "reason", "verified", "gp_gap", "mass_kg",
+                 "continuous_joint_torque_Nm", "power_to_weight_W_per_kg", "belt_ratio", "linkage_b_m",
+                 "linkage_c_m", "spring_stiffness_N_per_m"]
+
+#: Seconds spent per stage in this process (chunks computed here); reset by :func:`run_study`.
+_STAGE_TIME: dict = {}
+
+
+def _tick(name, t0):
+    _STAGE_TIME[name] = _STAGE_TIME.get(name, 0.0) + time.perf_counter() - t0
+
+
+def study_chunk(chunk):
+    """The per-candidate stages of combinations ``chunk.start <= i < chunk.stop``.
+
+    The chunk function of :func:`sizing.study.chunks.run_chunks`: enumerate only those
+    combinations, screen, optimise and verify them in closed loop, and return their rows
+    (every fault -- screened out, GP infeasible, refused by the exact models, a diverging
+    or failing simulation -- is a row with its ``reason``). ``chunk.context`` is
+    ``{"study": Study}``. The rows depend only on the study and the chunk.
+    """
+    return chunk_table(chunk.context["study"], chunk.start, chunk.stop)
+
+
+def chunk_table(study, start=None, stop=None):
+    """Rows of combinations ``start <= i < stop`` (default: all) after screen, optimise, verify.
+
+    Whole-table columns (``candidate``, ``pareto``, ``rank``) are not here: they are
+    computed over the assembled table (:func:`whole_table_columns`).
+    """
+    from sizing.study import optimise as opt
+
+    t = time.perf_counter()
+    combos = enumerate_combinations(study, start, stop)
+    _tick("enumerate", t)
+    t = time.perf_counter()
+    sr = screen(combos, study)
+    _tick("screen", t)
+    surv_idx = np.flatnonzero(sr.passed)
+    results, verified = {}, {obj: {} for obj in study.objectives}
+    if len(surv_idx):
+        surv = combos.take(surv_idx)
+        dt = take_fields(sr.drivetrain, surv_idx)
+        t = time.perf_counter()
+        for obj in study.objectives:  # max_power_to_weight has min_mass's optimum (mass / a constant)
+            if obj == "max_power_to_weight" and "min_mass" in results:
+                results[obj] = results["min_mass"]
+            else:
+                results[obj] = opt.optimise(surv, study, obj, dt)
+        _tick("optimise", t)
+        t = time.perf_counter()
+        verified, _ = _verify_all(study, surv, results, _Progress(False), workers=1)
+        _tick("verify", t)
+    elif combos.n:
+        empty = _empty_result(study, combos, sr)
+        results = {obj: empty for obj in study.objectives}
+    t = time.perf_counter()
+    table = _rows(study, combos, sr, surv_idx, results, verified)
+    table["combination"] = table["combination"].to_numpy(dtype=np.int64) + (start or 0)
+    _tick("record", t)
+    return table
+
+
+def _empty_result(study, combos, sr):
+    """An optimiser result for no combination (a chunk nothing passes the screen of), with the
+    same exact-metric names, so that every chunk has the same columns."""
+    from types import SimpleNamespace
+
+    one = combos.take(np.array([0]))
+    d = study.design
+    lo = lambda r: np.array([float(np.min(r))])  # noqa: E731
+    with np.errstate(all="ignore"), __import__("warnings").catch_warnings():
+        __import__("warnings").simplefilter("ignore")
+        ev = act.evaluate(one, study, lo(d.belt_ratio), lo(d.linkage_b), lo(d.linkage_c),
+                          dt=take_fields(sr.drivetrain, np.array([0])))
+    e = np.zeros(0)
+    return SimpleNamespace(N_p=e, b=e, c=e, gp_objective=e, gap=e, ok=np.zeros(0, dtype=bool),
+                           reason=np.zeros(0, dtype=object), x=np.zeros((0, 5)),
+                           exact={k: np.asarray(v)[:0] for k, v in ev.items()})
+
+
+def _read_parts(out_dir, columns):
+    """Some columns of every part, in chunk order, as one DataFrame (not the whole table)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    status = chunks.chunk_status(out_dir)
+    tables = [pq.read_table(chunks.part_path(out_dir, i), columns=columns).replace_schema_metadata(None)
+              for i in status.done]
+    if not tables:
+        return pd.DataFrame({c: [] for c in columns})
+    return pa.concat_tables(tables, promote_options="permissive").to_pandas()
+
+
+def whole_table_columns(light, objectives):
+    """``candidate``, ``pareto`` and ``rank`` of every row (file order), ranked over the whole table
+    with :func:`sizing.study.rank.rank` (the table itself is not reordered)."""
+    light = light.copy()
+    light["_row"] = np.arange(len(light))
+    ranked = rank_mod.rank(light, list(objectives)).sort_values("_row", kind="stable")
+    return pd.DataFrame({"candidate": np.arange(len(light), dtype=np.int64),
+                         "pareto": ranked["pareto"].to_numpy(dtype=bool),
+                         "rank": ranked["rank"].to_numpy(dtype=float)})
+
+
+def _screen_counts(light, primary):
+    """Check name -> combinations it rejects (from the screened-out rows' reasons)."""
+    rows = light[(light["objective"] == primary) & (light["stage"] == "screen")]
+    names = rows["reason"].astype(str).str.replace(r"^screen: ", "", regex=True).str.split(";").explode()
+    vc = names[names != ""].value_counts()
+    out = {name: int(vc.get(name, 0)) for name in CHECKS}
+    out.update({str(k): int(v) for k, v in vc.items() if k not in out})
+    return out
+
+
+def _infeasible(study, light, n_comb):
+    """The InputError of an infeasible spec (nothing passes the screen, or the optimiser), or None."""
+    primary = study.objectives[0]
+    prim = light[light["objective"] == primary]
+    n_screened = int((prim["stage"] != "screen").sum())
+    if n_screened == 0:
+        counts = _screen_counts(light, primary)
+        name = max(counts, key=lambda k: counts[k])
+        key = CHECKS.get(name, "requirements.peak_joint_torque_Nm")
+        extra = ""
+        if _study_value(study, key) is None and key == "requirements.torque_speed_points":
+            key = "requirements.peak_joint_torque_Nm"
+            extra = (f" (peak torque and max speed {study.requirements.max_speed:g} rad/s "
+                     "need incompatible reductions)")
+        return key_error(study, f"infeasible spec: no combination passes screening; check '{name}' rejects "
+                         f"{counts[name]} of {n_comb}, the most{extra}", key, _study_value(study, key))
+    if not light["stage"].isin(["verify", "feasible"]).any():
+        reasons = prim.loc[prim["stage"] == "optimise", "reason"].astype(str) \
+            .str.replace(r"^optimise: ", "", regex=True).map(_constraint_set)
+        top = reasons.value_counts().index[0] if len(reasons) else "unknown"
+        first = top.split(" + ")[0]
+        key = REASON_KEYS.get(first, "requirements.peak_joint_torque_Nm")
+        what = f"constraint '{top}'" if " + " not in top else f"constraints '{top}' (binding together)"
+        return key_error(study, f"infeasible spec: no screened combination has a feasible design; {what} "
+                         f"stop {int((reasons == top).sum())} of {n_screened}, the most",
+                         key, _study_value(study, key))
+    return None
+
+
+def _identity_summary(study, identity, status):
+    return {"tool": "sizing", "tool_version": __version__, "study": study.name, "study_file": study.file,
+            "study_hash": study.hash, "catalog_hash": identity["catalog_hash"],
+            "overrides": list(study.overrides), "study_raw": study.raw, "objectives": list(study.objectives),
+            "chunk_status": status, **status}
+
+
+def _write_incomplete_summary(out_dir, study, identity, note):
+    """summary.json of a run that has not finished (``"complete": false``)."""
+    try:
+        status = chunks.chunk_status(out_dir).to_dict()
+        status["complete"], status["status"] = False, "incomplete"
+        s = _identity_summary(study, identity, status)
+        s["note"] = note
+        outdir.atomic_write_json(Path(out_dir) / "summary.json", _jsonable(s))
+    except OSError:
+        pass
+
+
+class _ChunkBar:
+    """A tqdm bar over the chunks (or nothing)."""
+
+    def __init__(self, enabled, plan):
+        self.bar = None
+        if enabled and plan.n_chunks:
+            from tqdm import tqdm
+            self.bar = tqdm(total=plan.n_chunks, desc="chunks", unit="chunk", leave=True, file=sys.stderr,
+                            dynamic_ncols=True, postfix=f"{plan.chunk_size} candidates each")
+
+    def update_to(self, done, total):
+        if self.bar is not None:
+            self.bar.update(done - self.bar.n)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _chunk_bar(enabled, plan):
+    return _ChunkBar(enabled, plan)
+
+
 def run_study(study, out_dir=None, overrides=(), progress=None, *, force=False, catalog_path=None,
-              workers=None):
-    """Run a sizing study end to end.
+              workers=None, scheduler=None, chunk_size=None, resume=True, return_table=True):
+    """Run a sizing study end to end, in chunks of candidates streamed to disk.
 
     Parameters
     ----------
     study : str, Path, dict or Study
         A study file (``studies/*.toml``), its data as a dict, or a loaded study.
     out_dir : str or Path, optional
-        Folder for the results; None = write nothing.
+        Folder for the results; None = a temporary folder, deleted on return.
     overrides : iterable of str
         ``section.key=VALUE`` (TOML value), e.g. ``design.bus_voltages=[48]``.
     progress : bool or None
-        Progress bars per stage; None = only when stderr is a terminal.
+        A progress bar over the chunks; None = only when stderr is a terminal.
     force : bool
-        Overwrite a folder holding another study's results.
+        Replace a folder holding another study's results (or files without a marker).
     catalog_path : str or Path, optional
         Catalog folder (default: the repository's ``catalogs/``).
     workers : int, optional
-        Processes for the closed-loop verification (default: one per CPU, at most 4;
-        1 for fewer than :data:`PARALLEL_MIN` designs).
+        Worker processes computing chunks on this machine (default 1: this process).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a Dask distributed scheduler: the chunks run on its
+        workers (``pip install 'sizing[dask]'``); ``workers`` is then ignored.
+    chunk_size : int, optional
+        Candidates per chunk (default: from the free memory, see
+        :func:`sizing.study.chunks.plan_chunks`). The optimiser solves a chunk's
+        candidates in batches, so a different chunk size may change the last digits.
+    resume : bool
+        Carry on an interrupted run of the same study in ``out_dir`` (default); False:
+        start over.
+    return_table : bool
+        Read the candidate table back into memory and return it (False: return None,
+        for studies too large for memory).
 
     Returns
     -------
-    (pandas.DataFrame, dict)
-        The candidate table and the summary.
+    (pandas.DataFrame or None, dict)
+        The candidate table (rows in file order) and the summary.
 
     Raises
     ------
     InputError
-        Bad study file or overrides; an output folder of another study; an
-        infeasible spec (no candidate left after screening or optimisation:
-        the message names the check that rejects the most).
+        Bad study file, overrides or options; an output folder of another study; an
+        infeasible spec (no candidate left after screening or optimisation: the
+        message names the check that rejects the most; nothing is left in ``out_dir``).
+    KeyboardInterrupt
+        Ctrl-C or SIGTERM (:class:`sizing.study.chunks.Interrupted`), after writing
+        ``summary.json`` with ``"complete": false``; a rerun resumes.
     """
+    if out_dir is None:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="sizing-") as tmp:
+            return _run_study(study, Path(tmp) / "run", overrides, progress, force, catalog_path, workers,
+                              scheduler, chunk_size, resume, return_table, write_files=False)
+    return _run_study(study, Path(out_dir), overrides, progress, force, catalog_path, workers, scheduler,
+                      chunk_size, resume, return_table, write_files=True)
+
+
+def _run_study(study, out, overrides, progress, force, catalog_path, workers, scheduler, chunk_size,
+               resume, return_table, write_files):
     t_start = time.perf_counter()
     timing = {}
     t = time.perf_counter()
+    # 0. validate everything before touching the output folder
     study = load_study(study, overrides, catalog_path)
+    workers = 1 if workers is None else workers
+    chunks._check_workers(workers)
+    n_comb = count_combinations(study)
+    plan = chunks.plan_chunks(n_comb, chunk_size, bytes_per_item=BYTES_PER_CANDIDATE)
     identity = outdir.run_identity(study.hash, outdir.catalog_hash(catalog_path))
-    if out_dir is not None:
-        check_out_dir(out_dir, identity, force)
+    if out.exists() and not out.is_dir():
+        raise InputError("output path is not a directory; choose another --out", file=str(out))
+    claimed = outdir.prepare_out_dir(out, identity, force=force, resume=resume)
     timing["load"] = time.perf_counter() - t
-    prog = _Progress(_progress_enabled(progress))
+    if write_files:
+        _write_incomplete_summary(out, study, identity, "running (or stopped): rerun the same command to resume")
 
-    # 1. enumerate
+    # 1-4. enumerate, screen, optimise, verify: chunk by chunk, each streamed to a part
+    _STAGE_TIME.clear()
     t = time.perf_counter()
-    combos = enumerate_combinations(study)
-    bar = prog.bar("enumerate", combos.n)
-    bar.update(combos.n)
+    bar = _chunk_bar(_progress_enabled(progress), plan)
+    try:
+        status = chunks.run_chunks(study_chunk, plan, out, context={"study": study}, workers=workers,
+                                   scheduler=scheduler, resume=resume, run_id=identity,
+                                   progress=bar.update_to)
+    except KeyboardInterrupt:
+        bar.close()
+        if write_files:
+            _write_incomplete_summary(out, study, identity, "interrupted: rerun the same command to resume")
+        raise
+    except InputError:
+        bar.close()
+        if claimed != "resume" and not chunks.chunk_status(out).done:
+            outdir.discard(out)
+        raise
+    except Exception:
+        bar.close()
+        if write_files:
+            _write_incomplete_summary(out, study, identity, "stopped by an error: rerun the same command to resume")
+        raise
     bar.close()
-    timing["enumerate"] = time.perf_counter() - t
+    run_status = status
+    timing["chunks"] = time.perf_counter() - t
+    in_process = scheduler is None and (workers == 1 or status.computed <= 1)
+    for name in ("enumerate", "screen", "optimise", "verify"):
+        timing[name] = _STAGE_TIME.get(name, 0.0) if in_process else None
 
-    # 2. screen
+    # 5. rank over the whole table, then assemble the parts with the whole-table columns
     t = time.perf_counter()
-    bar = prog.bar("screen", combos.n)
-    sr = screen(combos, study)
-    bar.update(combos.n)
-    bar.close()
-    timing["screen"] = time.perf_counter() - t
-    surv_idx = np.flatnonzero(sr.passed)
-    if len(surv_idx) == 0:
-        name = max(sr.counts(), key=lambda k: sr.counts()[k])
-        key = CHECKS[name]
-        extra = ""
-        if _study_value(study, key) is None and key == "requirements.torque_speed_points":
-            key = "requirements.peak_joint_torque_Nm"
-            extra = (f" (peak torque and max speed {study.requirements.max_speed:g} rad/s "
-                     "need incompatible reductions)")
-        raise key_error(study, f"infeasible spec: no combination passes screening; check '{name}' rejects "
-                        f"{sr.counts()[name]} of {combos.n}, the most{extra}", key, _study_value(study, key))
-    surv = combos.take(surv_idx)
-    dt = take_fields(sr.drivetrain, surv_idx)
+    light = _read_parts(out, LIGHT_COLUMNS)
+    err = _infeasible(study, light, n_comb)
+    if err is not None:
+        outdir.discard(out)
+        raise err
+    extra = whole_table_columns(light, study.objectives)
+    path = chunks.assemble(out, extra=extra)
+    import pyarrow.parquet as pq
 
-    # 3. optimise (max_power_to_weight has min_mass's optimum: its objective is mass / a constant)
-    t = time.perf_counter()
-    results = {}
-    bar = prog.bar("optimise", len(surv_idx) * len(study.objectives))
-    for obj in study.objectives:
-        if obj == "max_power_to_weight" and "min_mass" in results:
-            results[obj] = results["min_mass"]
-        else:
-            results[obj] = opt.optimise(surv, study, obj, dt)
-        bar.update(len(surv_idx))
-    bar.close()
-    timing["optimise"] = time.perf_counter() - t
-    any_ok = np.any([r.ok for r in results.values()], axis=0)
-    if not any_ok.any():
-        reasons = pd.Series(results[study.objectives[0]].reason).map(_constraint_set)
-        top = reasons.value_counts().index[0]
-        first = top.split(" + ")[0]
-        key = REASON_KEYS.get(first, "requirements.peak_joint_torque_Nm")
-        what = f"constraint '{top}'" if " + " not in top else f"constraints '{top}' (binding together)"
-        raise key_error(study, f"infeasible spec: no screened combination has a feasible design; {what} "
-                        f"stop {int((reasons == top).sum())} of {len(surv_idx)}, the most",
-                        key, _study_value(study, key))
-
-    # 4. verify the distinct designs that passed the optimiser
-    t = time.perf_counter()
-    verified, ver_info = _verify_all(study, surv, results, prog, workers)
-    timing["verify"] = time.perf_counter() - t
-
-    # 5. rank and record
-    t = time.perf_counter()
-    df, summary = _record(study, combos, sr, surv_idx, results, verified, timing, t_start, ver_info)
-    summary["catalog_hash"] = identity["catalog_hash"]
-    summary["complete"] = True
-    summary["status"] = "complete"
-    if out_dir is not None:
-        outdir.prepare_out_dir(out_dir, identity, force=force, resume=True)
-        with outdir.locked(out_dir):
-            _write(out_dir, df, summary)
+    survivors = pq.read_table(path, filters=[("stage", "in", ["verify", "feasible"])]).to_pandas()
+    light = pd.concat([light.reset_index(drop=True), extra], axis=1)
+    summary = _summary_from(study, n_comb, light, survivors, timing, t_start)
+    status = chunks.chunk_status(out).to_dict()
+    summary.update(catalog_hash=identity["catalog_hash"], chunk_status=status, **status)
+    summary["chunks"] = {"n_chunks": status["n_chunks"], "chunk_size": status["chunk_size"],
+                         "computed": int(run_status.computed), "reused": int(run_status.reused),
+                         "workers": workers if scheduler is None else None, "scheduler": scheduler,
+                         "directory": claimed}
+    df = pd.read_parquet(path) if (return_table or len(light) <= CSV_MAX_ROWS) else None
+    if write_files:
+        _write(out, df, summary, light)
     timing["record"] = time.perf_counter() - t
     summary["timing_s"]["record"] = timing["record"]
     summary["timing_s"]["total"] = time.perf_counter() - t_start
-    if out_dir is not None:
-        outdir.atomic_write_json(Path(out_dir) / "summary.json", _jsonable(summary))
-    return df, summary
+    if write_files:
+        outdir.atomic_write_json(out / "summary.json", _jsonable(summary))
+    return (df if return_table else None), summary
 
 
 def _workers(workers, n):
@@ -360,7 +578,8 @@ EXACT_COLUMNS = {
 }
 
 
-def _record(study, combos, sr, surv_idx, results, verified, timing, t_start, ver_info):
+def _rows(study, combos, sr, surv_idx, results, verified):
+    """The candidate rows of some combinations (``combination`` numbered from 0 here)."""
     n = combos.n
     objectives = list(study.objectives)
     base = pd.DataFrame({
@@ -448,45 +667,69 @@ def _record(study, combos, sr, surv_idx, results, verified, timing, t_start, ver
     table["peak_output_power_W"] = P
     table["power_basis"] = np.where(np.isfinite(P_bench), "bench", "analytic")
     table["power_to_weight_W_per_kg"] = table["peak_output_power_W"] / table["mass_kg"]
-    table["candidate"] = np.arange(len(table))
-    table = table.drop(columns=["screen_reason"])
-    table = rank_mod.rank(table, objectives)
-    summary = _summary(study, combos, sr, surv_idx, results, table, timing, t_start, ver_info)
-    return table, summary
+    return table.drop(columns=["screen_reason"])
 
 
 def _tidy(values):
     """Object column -> float where every value is numeric, else str."""
     s = pd.Series(values, dtype=object)
+    if s.notna().sum() == 0:  # all missing: a null column (its type comes from the other chunks)
+        return np.full(len(s), None, dtype=object)
     num = pd.to_numeric(s, errors="coerce")
     if num.notna().sum() == s.notna().sum():
         return num.to_numpy(dtype=float)
     return s.map(lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v)).to_numpy(dtype=object)
 
 
-def _summary(study, combos, sr, surv_idx, results, table, timing, t_start, ver_info):
+def _designs(rows):
+    """Distinct designs (combination and continuous variables) among some rows."""
+    if not len(rows):
+        return 0
+    key = pd.DataFrame({"c": rows["combination"].to_numpy()})
+    for col in ("belt_ratio", "linkage_b_m", "linkage_c_m", "spring_stiffness_N_per_m"):
+        v = pd.to_numeric(rows[col], errors="coerce").to_numpy(dtype=float)
+        with np.errstate(all="ignore"):
+            key[col] = np.where(np.isfinite(v) & (v > 0), np.round(np.log(np.abs(v)), 5), 0.0)
+    return int(len(key.drop_duplicates()))
+
+
+def _summary_from(study, n_comb, light, survivors, timing, t_start):
+    """The summary, from a few columns of the whole table (``light``) and the rows that
+    passed the optimiser (``survivors``, every column)."""
+    from sizing.study import optimise as opt
+
     primary = study.objectives[0]
-    stage = table["stage"]
+    stage = light["stage"]
+    verified = light["verified"].fillna(False).astype(bool)
+    prim = light["objective"] == primary
+    screened = int((prim & (stage != "screen")).sum())
+    optimised = stage.isin(["verify", "feasible"])
     counts = {
-        "combinations": int(combos.n),
-        "screened_out": int((~sr.passed).sum()),
-        "screened": int(sr.passed.sum()),
-        "candidates": int(len(table)),
-        "optimised": int(stage.isin(["verify", "feasible"]).sum()),
-        "verified": int(table["verified"].astype(bool).sum()),
-        "designs_verified": int(ver_info.get("designs", 0)) if ver_info and ver_info.get("available") else 0,
+        "combinations": int(n_comb),
+        "screened_out": int(n_comb - screened),
+        "screened": screened,
+        "candidates": int(len(light)),
+        "optimised": int(optimised.sum()),
+        "verified": int(verified.sum()),
+        "designs_verified": _designs(light[verified]),
         "feasible": int((stage == "feasible").sum()),
     }
-    opt_reasons = table.loc[stage == "optimise", "reason"].str.replace(r"^optimise: ", "", regex=True)
+    reason = light["reason"].astype(str)
+    opt_reasons = reason[stage == "optimise"].str.replace(r"^optimise: ", "", regex=True)
     opt_reasons = opt_reasons.str.split("+").str[0].str.replace(r"\[.*", "", regex=True).value_counts()
-    ver_reasons = table.loc[(stage == "verify") & table["verified"].astype(bool), "reason"].value_counts()
-    gaps = pd.to_numeric(table.loc[stage.isin(["verify", "feasible"]), "gp_gap"], errors="coerce").dropna()
-    fits = None
-    if results:
-        fits = [dict(beta=list(seg), **{k: dict(a=v[0], p=v[1], max_rel_error=v[2])
-                                        for k, v in opt.linkage_fits(study, seg).items() if k != "beta"})
-                for seg in opt.beta_segments(study)]
-    best = rank_mod.best_row(table, primary)
+    ver_reasons = reason[(stage == "verify") & verified].value_counts()
+    gaps = pd.to_numeric(light.loc[optimised, "gp_gap"], errors="coerce").dropna()
+    fits = [dict(beta=list(seg), **{k: dict(a=v[0], p=v[1], max_rel_error=v[2])
+                                    for k, v in opt.linkage_fits(study, seg).items() if k != "beta"})
+            for seg in opt.beta_segments(study)]
+    if not study.verify:
+        ver_info = dict(available=False, why="study.verify = false")
+    else:
+        not_run = reason[optimised & ~verified]
+        why = not_run.iloc[0].replace("verify: ", "", 1) if len(not_run) and not verified.any() else ""
+        ver_info = dict(available=bool(verified.any() or not optimised.any()), why=why)
+    ver_info.update(experiments=list(study.experiments), designs=_designs(light[optimised]))
+    best = rank_mod.best_row(survivors, primary)
     summary = {
         "tool": "sizing", "tool_version": __version__,
         "study": study.name, "study_file": study.file, "study_hash": study.hash,
@@ -494,10 +737,10 @@ def _summary(study, combos, sr, surv_idx, results, table, timing, t_start, ver_i
         "study_raw": study.raw,
         "objectives": list(study.objectives),
         "counts": counts,
-        "screen_rejections": sr.counts(),
+        "screen_rejections": _screen_counts(light, primary),
         "optimise_rejections": {str(k): int(v) for k, v in opt_reasons.items()},
         "verify_rejections": {str(k): int(v) for k, v in ver_reasons.head(20).items()},
-        "timing_s": {k: float(v) for k, v in timing.items()},
+        "timing_s": {k: (None if v is None else float(v)) for k, v in timing.items()},
         "gp": {
             "form": "log-space convex form of the GP, batched in cvxpy (Clarabel); elastic slack",
             "segments": opt.BETA_SEGMENTS,
@@ -508,14 +751,14 @@ def _summary(study, combos, sr, surv_idx, results, table, timing, t_start, ver_i
             "gap_max": _f(gaps.max()) if len(gaps) else None,
             "gap_min": _f(gaps.min()) if len(gaps) else None,
         },
-        "verification": ver_info or {"available": None, "why": "not reached"},
+        "verification": ver_info,
         "best": rank_mod.row_summary(best),
-        "best_by_objective": {o: rank_mod.row_summary(rank_mod.best_row(table, o)) for o in study.objectives},
+        "best_by_objective": {o: rank_mod.row_summary(rank_mod.best_row(survivors, o)) for o in study.objectives},
         "pareto_objectives": rank_mod.pareto_objectives(study.objectives),
-        "pareto": rank_mod.pareto_summary(table),
+        "pareto": rank_mod.pareto_summary(survivors),
     }
     if best is None:
-        summary["best_unverified"] = rank_mod.row_summary(rank_mod.best_unverified_row(table, primary))
+        summary["best_unverified"] = rank_mod.row_summary(rank_mod.best_unverified_row(survivors, primary))
         summary["note"] = ("no candidate passed the closed-loop verification; best_unverified is the best "
                            "design the analytic stages accept")
     summary["timing_s"]["total"] = float(time.perf_counter() - t_start)
@@ -526,20 +769,18 @@ def _f(v):
     return None if v is None or not np.isfinite(v) else float(v)
 
 
-def _write(out_dir, df, summary):
-    """Write the table, the summary and the figures, each atomically."""
-    import io
+def _write(out_dir, df, summary, light):
+    """Write the CSV (small tables), the summary and the figures, each atomically
+    (``candidates.parquet`` is written by :func:`sizing.study.chunks.assemble`)."""
     out = Path(out_dir)
-    buf = io.BytesIO()
-    df.to_parquet(buf, index=False)
-    outdir.atomic_write_bytes(out / "candidates.parquet", buf.getvalue())
-    if len(df) <= CSV_MAX_ROWS:
+    if df is not None and len(df) <= CSV_MAX_ROWS:
         outdir.atomic_write_bytes(out / "candidates.csv", df.to_csv(index=False).encode("utf-8"))
     elif (out / "candidates.csv").exists():
         (out / "candidates.csv").unlink()
     outdir.atomic_write_json(out / "summary.json", _jsonable(summary))
+    plotted = light[light["stage"] != "screen"]
     for name, draw in (("pareto.png", lambda p: figures.pareto_figure(
-            df, p, title=f"{summary['study']}: mass vs continuous torque")),
+            plotted, p, title=f"{summary['study']}: mass vs continuous torque")),
                        ("funnel.png", lambda p: figures.funnel_figure(
                            summary["counts"], p, title=f"{summary['study']}: candidates per stage"))):
         tmp = out / f"{name}.{os.getpid()}{outdir.TMP_SUFFIX}.png"
@@ -580,4 +821,4 @@ def _json_default(v):
     return str(v)
 
 
-__all__ = ["run_study", "check_out_dir", "OBJECTIVES", "AXES"]
+__all__ = ["run_study", "study_chunk", "chunk_table", "whole_table_columns", "check_out_dir", "OBJECTIVES", "AXES"]
