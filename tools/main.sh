@@ -8,4 +8,4 @@ python3 -m venv .venv
 .venv/bin/python -m pip install -q -e .
 mkdir -p out
 .venv/bin/sizing envelope MM_305015 --voltage 48 --voltage 80 --inductance 0.082e-3 --plot out/envelope_MM_305015.png
-.venv/bin/sizing run studies/ut_sea_knee.toml --out out/ut_sea_knee --workers "$(nproc)"
+.venv/bin/sizing run studies/ut_sea_knee.toml --out out/ut_sea_knee --workers "$(nproc)" --report-bench

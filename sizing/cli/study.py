@@ -32,7 +32,12 @@ def _fmt(v, unit="", digits=4):
               help="Candidates per chunk (default: from free memory; kept from the manifest on resume).")
 @click.option("--resume/--no-resume", default=True, show_default=True,
               help="Carry on an interrupted run of the same study in --out (--no-resume: start over).")
-def run(study, out_dir, overrides, force, progress, catalog_path, workers, scheduler, chunk_size, resume):
+@click.option("--report/--no-report", "write_report", default=True, show_default=True,
+              help="Write DIR/report.html and DIR/report.md after the run.")
+@click.option("--report-bench/--no-report-bench", default=False, show_default=True,
+              help="In the report, rerun the closed-loop bench on the best design for its traces (30-90 s).")
+def run(study, out_dir, overrides, force, progress, catalog_path, workers, scheduler, chunk_size, resume,
+        write_report, report_bench):
     """Size actuators for the requirements of STUDY.toml: enumerate, screen, optimise,
     verify in closed loop, rank; print the best design and write the results.
 
@@ -72,4 +77,8 @@ def run(study, out_dir, overrides, force, progress, catalog_path, workers, sched
         click.echo(f"chunks: {ch['n_chunks']} of {ch['chunk_size']} candidates ({ch['computed']} computed, "
                    f"{ch['reused']} reused from an earlier run)")
     if out_dir is not None:
+        if write_report:
+            from sizing.report import write_study_report
+            paths = write_study_report(out_dir, bench=report_bench)
+            click.echo(f"report: {paths['html']}")
         click.echo(f"results in {out_dir}")

@@ -1,0 +1,175 @@
+"""Run the virtual test bench for a report, and draw what it returns.
+
+:func:`run_bench` calls the bench's experiments (:mod:`sizing.bench.experiments`:
+controller design and virtual system identification, locked-output force
+response, fast swing, high-power lift, efficiency test, spec check) on a batch
+of plants and splits the results into per-candidate metric dicts (named as in
+``metrics.json``) and extras (frequency responses, traces, binding limits).
+:func:`add_bench_figures` puts the force responses and the swing / lift /
+efficiency traces into a report. Both reports (study and reproduction) use them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sizing.report import figures
+from sizing.report.document import fmt
+from sizing.units import rad_s_to_rpm
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """Numerical settings of the bench runs (the physics does not change with them).
+
+    :meth:`quick` halves the RK4 sub-steps and shortens the chirp and the
+    duration searches: for tests and previews; the reports state which was used.
+    """
+
+    substeps: int = 4
+    swing_iterations: int | None = None
+    lift_iterations: int | None = None
+    chirp: dict | None = None
+    label: str = "full"
+
+    @classmethod
+    def quick(cls):
+        return cls(substeps=2, swing_iterations=2, lift_iterations=2, chirp={"duration": 2.5}, label="quick")
+
+
+def run_bench(plant, *, T=1e-3, gains="rule", paper=None, requirements=None, settings=BenchSettings(),
+              traces=True):
+    """Run every bench experiment on a batch of plants.
+
+    Parameters
+    ----------
+    plant : sizing.design.PlantParams
+        n candidates.
+    T : float
+        Control period [s].
+    gains : ``"rule"`` or ``"paper"``.
+    paper : sizing.design.PaperGains or None
+        The paper's gains (for ``gains="paper"``).
+    requirements : sizing.design.Requirements or None
+        For the spec check.
+    settings : BenchSettings
+    traces : bool
+        Keep the swing, lift and efficiency traces.
+
+    Returns
+    -------
+    (list of dict, list of dict)
+        Per candidate: metrics [SI, names of metrics.json] and extras.
+    """
+    from sizing.bench import experiments as ex
+
+    s = settings
+    kw = {"substeps": s.substeps}
+    c_pid, c_full, ident = ex.controllers(plant, gains, paper=paper, T=T, chirp=s.chirp, **kw)
+    fr = ex.force_response(plant, c_pid, c_full, ident=ident, chirp=s.chirp, **kw)
+    sw = ex.swing(plant, c_full, traces=traces, **kw,
+                  **({"iterations": s.swing_iterations} if s.swing_iterations else {}))
+    li = ex.lift(plant, c_full, traces=traces, **kw,
+                 **({"iterations": s.lift_iterations} if s.lift_iterations else {}))
+    ef = ex.efficiency(plant, c_full, traces=traces, **kw)
+    sp = ex.spec(plant, requirements)
+    metrics, extras = [], []
+    for i in range(plant.n):
+        m = {
+            "sysid_m_k_kg": ident["m_hat"][i], "sysid_b_eff_Ns_per_m": ident["b_hat"][i],
+            "pid_resonance_Hz": fr["pid_resonance_hz"][i], "pid_peak_dB": fr["pid_peak_db"][i],
+            "full_bandwidth_Hz": fr["full_bandwidth_hz"][i], "full_peak_dB": fr["full_peak_db"][i],
+            "lowfreq_error_reduction_pct": 100.0 * (1.0 - fr["full_lowfreq_error"][i] / fr["pid_lowfreq_error"][i]),
+            "swing_duration_s": sw["swing_duration"][i],
+            "swing_peak_joint_speed_rad_s": sw["swing_peak_joint_speed"][i],
+            "swing_peak_motor_speed_rpm": float(rad_s_to_rpm(sw["swing_peak_motor_speed"][i])),
+            "lift_peak_output_power_W": li["lift_peak_output_power"][i],
+            "mass_kg": plant.mass[i],
+            "power_to_weight_W_per_kg": li["lift_peak_output_power"][i] / plant.mass[i],
+            "efficiency_forward": ef["eff_forward"][i], "efficiency_backward": ef["eff_backward"][i],
+            "spec_torque_min_Nm": sp["spec_torque_min"][i], "spec_speed_max_rad_s": sp["spec_speed_max"][i],
+        }
+        x = {
+            "T": T, "freqs": fr["freqs"], "H_pid": fr["H_pid"][i], "H_full": fr["H_full"][i],
+            "H_o_full": fr["H_o_full"][i], "fit_residual": ident["fit_residual"][i],
+            "swing_binding": str(sw["swing_binding"][i]), "lift_binding": str(li["lift_binding"][i]),
+            "swing_ok": bool(sw["ok"][i]), "lift_ok": bool(li["ok"][i]), "eff_ok": bool(ef["ok"][i]),
+            "reasons": {name: str(r["reason"][i]) for name, r in (("force response", fr), ("swing", sw),
+                                                                   ("lift", li), ("efficiency", ef))
+                        if str(r["reason"][i])},
+            "lift_raise_duration": li["lift_raise_duration"][i],
+            "spec_ok": bool(sp["spec_ok"][i]), "spec_binding": str(sp["spec_binding"][i]),
+            "spec_winding_temperature": sp["spec_winding_temperature"][i],
+            "swing_peak_output_power": sw["swing_peak_output_power"][i],
+            "eff_forward_energy": ef["eff_forward_energy"][i], "eff_backward_energy": ef["eff_backward_energy"][i],
+            "Kp": c_full.Kp[i], "gains": gains, "settings": s.label,
+        }
+        for name, r in (("swing", sw), ("lift", li), ("efficiency", ef)):
+            if traces and r.get("traces") is not None:
+                x[f"traces_{name}"] = {k: np.asarray(v)[:, i] for k, v in r["traces"].items() if np.ndim(v) == 2}
+        metrics.append({k: float(v) for k, v in m.items()})
+        extras.append(x)
+    return metrics, extras
+
+
+def trace_panels(tr, kind, T=1e-3):
+    """(t, panels) for :func:`sizing.report.figures.traces_figure` from a bench trace dict."""
+    t = np.arange(len(next(iter(tr.values())))) * T
+    panels = []
+    if "theta" in tr:
+        series = [("joint angle", np.degrees(tr["theta"]))]
+        if "ref" in tr:
+            series.insert(0, ("reference", np.degrees(tr["ref"])))
+        panels.append(("joint angle [deg]", series))
+    if kind == "swing" and "omega_m" in tr:
+        panels.append(("motor speed [rpm]", [("motor speed", rad_s_to_rpm(tr["omega_m"]))]))
+    if kind == "swing" and "i" in tr:
+        panels.append(("current [A]", [("motor current", tr["i"])]))
+    if kind in ("lift", "efficiency") and "P_m" in tr:
+        panels.append(("power [W]", [("motor power", tr["P_m"])]
+                       + ([("output power", tr["P_out"])] if "P_out" in tr else [])))
+    if kind == "lift" and "F_k" in tr:
+        panels.append(("spring force [N]", [("spring force", tr["F_k"])]))
+    return t, panels
+
+
+TRACE_CAPTIONS = {
+    "swing": "Fast swing (no added weight), 60 deg and back, at the shortest feasible duration",
+    "lift": "High-power lift: 4.5 kg at 0.23 m, lowered slowly, raised fast",
+    "efficiency": "Efficiency test: 9 kg, sinusoidal reference",
+}
+
+
+def add_bench_figures(doc, m, x, level=3):
+    """Force responses and swing / lift / efficiency traces of one candidate (from :func:`run_bench`)."""
+    doc.heading("Force frequency response (output locked)", level)
+    doc.figure(figures.frequency_response_figure(
+        x["freqs"], [("PID only: F_k/F_d", x["H_pid"]), ("full controller: F_k/F_d", x["H_full"]),
+                     ("full controller: F_o,est/F_d", x["H_o_full"])],
+        title="Spring force per desired force, output locked"),
+        "force-response", "Simulated chirp response of the force loop, PID only and with the disturbance "
+                          "observer and inverse-model feedforward (F_o,est: the output-force observer).")
+    doc.paragraph(f"PID loop: resonance {fmt(m['pid_resonance_Hz'])} Hz, peak {fmt(m['pid_peak_dB'])} dB; full "
+                  f"controller: bandwidth {fmt(m['full_bandwidth_Hz'])} Hz (-3 dB), peak {fmt(m['full_peak_dB'])} "
+                  f"dB; low-frequency error reduced by {fmt(m['lowfreq_error_reduction_pct'])} %. Virtual "
+                  f"system identification: m_k {fmt(m['sysid_m_k_kg'])} kg, b_eff "
+                  f"{fmt(m['sysid_b_eff_Ns_per_m'])} N·s/m (fit residual {fmt(x['fit_residual'])}).")
+    doc.heading("Swing, lift and efficiency", level)
+    for kind, caption in TRACE_CAPTIONS.items():
+        tr = x.get(f"traces_{kind}")
+        if tr:
+            t, panels = trace_panels(tr, kind, x.get("T", 1e-3))
+            if panels:
+                doc.figure(figures.traces_figure(t, panels, title=caption), f"traces-{kind}", caption)
+    doc.paragraph(f"Swing: shortest duration {fmt(m['swing_duration_s'])} s, peak joint speed "
+                  f"{fmt(m['swing_peak_joint_speed_rad_s'])} rad/s, peak motor speed "
+                  f"{fmt(m['swing_peak_motor_speed_rpm'])} rpm, binding limit '{x.get('swing_binding') or 'none'}'. "
+                  f"Lift: raise duration {fmt(x.get('lift_raise_duration'))} s, peak output power "
+                  f"{fmt(m['lift_peak_output_power_W'])} W, binding '{x.get('lift_binding') or 'none'}'. "
+                  f"Efficiency forward {fmt(m['efficiency_forward'])}, backward {fmt(m['efficiency_backward'])} "
+                  f"(energy-based {fmt(x.get('eff_forward_energy'))} / {fmt(x.get('eff_backward_energy'))}).")
+    if x.get("reasons"):
+        doc.paragraph("Bench remarks: " + "; ".join(f"{k}: {v}" for k, v in x["reasons"].items()), "warning")
+    return doc

@@ -1,0 +1,666 @@
+"""The UT-SEA reproduction: build the design, run the virtual bench and the paper's design questions.
+
+``sizing reproduce ut-sea --out DIR`` calls :func:`reproduce_ut_sea`, which
+
+1. loads the UT-SEA design file (``studies/ut_sea.toml``, UT_SEA.md);
+2. runs the whole virtual test bench on it (:mod:`sizing.bench.experiments`):
+   virtual system identification, locked-output force response (PID and full
+   controller), fast swing, high-power lift, efficiency test, spec check;
+3. answers the paper's design questions with the component models: the motor
+   envelope at 48 V and 80 V, what the series inductor buys at 80 V, FSEA vs
+   RFSEA, and the reduction the spec calls for at 48 V and 80 V;
+4. writes ``metrics.json`` (every computed value, SI unless the name says
+   otherwise), ``validation.csv`` (each metric beside the published value where
+   one is known, the difference and its explanation) and ``report.html`` (+
+   ``report.md`` and ``figures/``).
+
+Every metric is computed from the models. The published values live in
+:mod:`sizing.report.published` and are joined only when the outputs are
+written; nothing here reads them, nor ``catalogs/actuators.csv``, to compute.
+
+Several designs can be computed in one batch (:func:`compute`): the bench
+steps candidates together, so a sensitivity check costs about one run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from sizing.components import arrangement, ballscrew, linkage, motor as motor_model, pwm
+from sizing.components import spring as spring_model
+from sizing.errors import InputError
+from sizing.report import figures
+from sizing.report.comparison import add_power_to_weight
+from sizing.report.closed_loop import BenchSettings, add_bench_figures, run_bench
+from sizing.report.document import Document, fmt
+from sizing.report.published import PAPER, PUBLISHED_VALUES, published_for
+from sizing.report.sheet import (CARRIAGE_LENGTH, add_sheet, continuous_force_at_stall, design_sheet,
+                                 drivetrain, joint_range, mass_breakdown)
+
+#: Bus voltages of the paper's design questions [V] [paper].
+VOLTAGES = (48.0, 80.0)
+
+#: Unit of every metric (metrics.json names carry it where it is not SI).
+UNITS = {
+    "reduction_at_90deg": "-", "sysid_m_k_kg": "kg", "sysid_b_eff_Ns_per_m": "N·s/m",
+    "pid_resonance_Hz": "Hz", "pid_peak_dB": "dB", "full_bandwidth_Hz": "Hz", "full_peak_dB": "dB",
+    "lowfreq_error_reduction_pct": "%", "rfsea_spring_force_peak_dB": "dB",
+    "swing_duration_s": "s", "swing_peak_joint_speed_rad_s": "rad/s", "swing_peak_motor_speed_rpm": "rpm",
+    "lift_peak_output_power_W": "W", "mass_kg": "kg", "power_to_weight_W_per_kg": "W/kg",
+    "efficiency_forward": "-", "efficiency_backward": "-",
+    "drivetrain_efficiency_forward": "-", "drivetrain_efficiency_backward": "-",
+    "ripple_pp_A_80V_without_inductor": "A", "ripple_pp_A_80V_with_inductor": "A",
+    "continuous_force_N_80V_without_inductor": "N", "continuous_force_N_80V_with_inductor": "N",
+    "optimal_reduction_48V": "-", "optimal_reduction_80V": "-", "continuous_force_gain_80V_vs_48V": "-",
+    "reduction_min_for_torque_48V": "-", "reduction_max_for_speed_48V": "-",
+    "reduction_min_for_torque_80V": "-", "reduction_max_for_speed_80V": "-",
+    "inductor_mass_kg": "kg", "model_m_k_kg": "kg", "model_b_eff_Ns_per_m": "N·s/m", "model_k_N_per_m": "N/m",
+    "rfsea_spring_force_peak_Hz": "Hz", "spec_torque_min_Nm": "N·m", "spec_speed_max_rad_s": "rad/s",
+    "range_of_motion_rfsea_m": "m", "range_of_motion_fsea_m": "m",
+    "screw_length_for_stroke_rfsea_m": "m", "screw_length_for_stroke_fsea_m": "m",
+}
+
+#: What each metric is (report and validation.csv).
+DESCRIPTIONS = {
+    "reduction_at_90deg": "motor-to-joint ratio N_bs L(theta) at a 90 deg joint angle",
+    "sysid_m_k_kg": "sprung mass m_k fitted by virtual system identification of the PID loop",
+    "sysid_b_eff_Ns_per_m": "damping b_eff fitted by virtual system identification",
+    "pid_resonance_Hz": "resonance of |F_k/F_d|, PID only, output locked (paper Fig. 7)",
+    "pid_peak_dB": "peak of |F_k/F_d|, PID only",
+    "full_bandwidth_Hz": "-3 dB bandwidth of |F_k/F_d|, full controller (paper Fig. 9)",
+    "full_peak_dB": "peak of |F_k/F_d|, full controller",
+    "lowfreq_error_reduction_pct": "reduction of the low-frequency tracking error, PID -> full controller",
+    "rfsea_spring_force_peak_dB": "peak of the RFSEA spring force per output force, eq. (4), model m_k, b_eff, k",
+    "swing_duration_s": "shortest 60 deg-and-back swing the model tracks within its limits",
+    "swing_peak_joint_speed_rad_s": "peak joint speed in that swing",
+    "swing_peak_motor_speed_rpm": "peak motor speed in that swing",
+    "lift_peak_output_power_W": "peak joint output power (torque x speed), 4.5 kg lift",
+    "mass_kg": "actuator mass",
+    "power_to_weight_W_per_kg": "peak lift output power / actuator mass",
+    "efficiency_forward": "arm power / motor power, lifting (fourth-order fits, as the paper)",
+    "efficiency_backward": "motor power / arm power, lowering",
+    "drivetrain_efficiency_forward": "belt x ball screw, forward (lead angle and mu)",
+    "drivetrain_efficiency_backward": "belt x ball screw, backdriven",
+    "ripple_pp_A_80V_without_inductor": "worst-duty PWM ripple at 80 V, motor alone",
+    "ripple_pp_A_80V_with_inductor": "worst-duty PWM ripple at 80 V with the series inductors",
+    "continuous_force_N_80V_without_inductor": "continuous actuator force at standstill, 80 V, no inductor",
+    "continuous_force_N_80V_with_inductor": "continuous actuator force at standstill, 80 V, with inductor",
+    "optimal_reduction_48V": "motor-to-joint ratio at 90 deg the optimiser picks at 48 V",
+    "optimal_reduction_80V": "motor-to-joint ratio at 90 deg the optimiser picks at 80 V",
+    "continuous_force_gain_80V_vs_48V": "continuous joint torque at the optimal reductions, 80 V / 48 V",
+    "reduction_min_for_torque_48V": "smallest motor-to-joint ratio (at 90 deg) meeting the peak torque, 48 V",
+    "reduction_max_for_speed_48V": "largest motor-to-joint ratio (at 90 deg) meeting the joint speed, 48 V",
+    "reduction_min_for_torque_80V": "smallest motor-to-joint ratio (at 90 deg) meeting the peak torque, 80 V",
+    "reduction_max_for_speed_80V": "largest motor-to-joint ratio (at 90 deg) meeting the joint speed, 80 V",
+    "inductor_mass_kg": "mass of the series inductors fitted (scaling law)",
+    "model_m_k_kg": "sprung mass m_k of the plant model (housing + reflected inertia)",
+    "model_b_eff_Ns_per_m": "b_eff = b_b + b_k of the plant model",
+    "model_k_N_per_m": "effective spring stiffness of the plant model",
+    "rfsea_spring_force_peak_Hz": "frequency of the eq. (4) peak",
+    "spec_torque_min_Nm": "peak joint torque available at the worst angle of the range",
+    "spec_speed_max_rad_s": "joint speed reachable at every angle of the range",
+    "range_of_motion_rfsea_m": "RFSEA range of motion B + C - N",
+    "range_of_motion_fsea_m": "FSEA range of motion B - C for the same screw",
+    "screw_length_for_stroke_rfsea_m": "RFSEA screw length for the required stroke, max(stroke - C + N, stroke + N)",
+    "screw_length_for_stroke_fsea_m": "FSEA screw length for the required stroke, stroke + C",
+}
+
+
+@dataclass
+class Reproduction:
+    """Everything computed for one design (metrics + what the report draws)."""
+
+    design: object
+    metrics: dict
+    extra: dict = field(default_factory=dict)
+    settings: BenchSettings = field(default_factory=BenchSettings)
+    gains: str = "paper"
+    design_file: str = ""
+
+
+def default_design_file():
+    """``studies/ut_sea.toml`` of the source tree."""
+    path = Path(__file__).resolve().parents[2] / "studies" / "ut_sea.toml"
+    if not path.exists():
+        raise InputError("UT-SEA design file not found; pass --design studies/ut_sea.toml", value=str(path))
+    return path
+
+
+# --------------------------------------------------------------------------- component-level questions
+
+
+def envelopes(design, voltages=VOLTAGES, n_points=200):
+    """Operating envelopes of the design's motor and drive at several bus voltages (with its inductor)."""
+    from sizing.envelope import operating_envelope
+    return operating_envelope(design.motor, np.asarray(voltages, dtype=float), design.drive, design.inductor,
+                              n_points=n_points, inductor_count_in_path=design.inductor_count_in_path)
+
+
+def reduction_margins(design, V_bus, N_p, n_theta=61):
+    """Torque and speed margins of belt ratio(s) ``N_p`` against the spec, over the required range.
+
+    Torque margin: ``min_theta N_bs L(theta) eta_f (k_t I_peak - tau_loss(0)) / tau_req``;
+    speed margin: ``min_theta omega_reach(V_bus) / (N_bs L(theta) omega_req)``, with
+    ``omega_reach`` the no-load speed on the voltage line (inductor resistance
+    included) capped by the mechanical and the screw's DN limits. Both >= 1 meet
+    the spec (70 N·m and 15 rad/s for the knee) at every angle.
+
+    Returns
+    -------
+    (torque_margin, speed_margin) : arrays shaped like ``N_p``.
+    """
+    d = design
+    N_p = np.asarray(N_p, dtype=float)
+    N_bs = ballscrew.motor_rad_per_metre(N_p, d.screw.lead)
+    eta = d.belt.efficiency * ballscrew.efficiency_forward(d.screw.lead, d.screw.d_nominal, d.screw.mu)
+    lo, _, hi = joint_range(d)
+    theta = np.linspace(lo, hi, n_theta).reshape((n_theta,) + (1,) * N_p.ndim)
+    L = linkage.moment_arm(theta, d.linkage.b, d.linkage.c)
+    R_extra = pwm.series_resistance(d.inductor, d.inductor_count_in_path)
+    tau_peak = motor_model.peak_torque(d.motor, 0.0, V_bus, d.drive.I_peak, d.drive.m_max, R_extra=R_extra)
+    w_reach = motor_model.max_speed(d.motor, V_bus, d.drive.m_max, R_extra=R_extra)
+    w_dn = ballscrew.max_speed_from_dn(d.screw.d_nominal, d.screw.dn_limit) * N_p
+    w_cap = np.minimum(w_reach, w_dn)
+    torque = (N_bs * L * eta * tau_peak).min(axis=0) / d.requirements.peak_torque
+    speed = (w_cap / (N_bs * L)).min(axis=0) / d.requirements.peak_speed
+    return torque, speed
+
+
+def optimal_reduction(design, V_bus, N_p_grid=None):
+    """The reduction the spec calls for at a bus voltage, for the design's motor, screw and linkage.
+
+    Method (component level; used until the study optimiser offers a
+    single-design entry point, see docs/report.md): over belt ratios
+    ``N_p_grid``, maximise the continuous joint torque, which for a fixed
+    motor grows with the reduction, subject to the torque and speed margins of
+    :func:`reduction_margins` >= 1: the answer is the largest feasible ratio.
+    Where no ratio meets both, the ratio that maximises the smaller margin
+    (the best compromise) is returned and flagged infeasible.
+
+    Returns
+    -------
+    dict
+        ``N_p``, ``reduction_at_90deg`` (motor-to-joint ratio at 90 deg),
+        ``feasible``, ``torque_margin``, ``speed_margin``, ``method``.
+    """
+    d = design
+    grid = np.linspace(0.5, 8.0, 1501) if N_p_grid is None else np.asarray(N_p_grid, dtype=float)
+    torque, speed = reduction_margins(d, V_bus, grid)
+    ok = (torque >= 1.0) & (speed >= 1.0)
+    j = int(np.flatnonzero(ok)[-1]) if ok.any() else int(np.argmax(np.minimum(torque, speed)))
+
+    def at90(N_p):
+        if N_p is None:
+            return float("nan")
+        return float(linkage.motor_to_joint_ratio(math.pi / 2, ballscrew.motor_rad_per_metre(N_p, d.screw.lead),
+                                                  d.linkage.b, d.linkage.c))
+    t_ok, s_ok = np.flatnonzero(torque >= 1.0), np.flatnonzero(speed >= 1.0)
+    return {"N_p": float(grid[j]), "reduction_at_90deg": at90(grid[j]),
+            "reduction_min_for_torque": at90(grid[t_ok[0]] if len(t_ok) else None),
+            "reduction_max_for_speed": at90(grid[s_ok[-1]] if len(s_ok) else None),
+            "feasible": bool(ok.any()), "torque_margin": float(torque[j]), "speed_margin": float(speed[j]),
+            "method": "component level: largest belt ratio meeting peak torque and speed over the range"
+                      if ok.any() else "component level: no ratio meets both; best compromise (max of the "
+                                       "smaller margin)"}
+
+
+#: Motor fields -> motors.csv columns (to hand the design's own motor to the study optimiser).
+_MOTOR_COLUMNS = {"k_t": "k_t_Nm_per_A", "R_25": "R_25_ohm", "L": "L_H", "J_rotor": "J_rotor_kg_m2",
+                  "mass": "mass_kg", "omega_max": "omega_max_rad_s", "omega_nl": "omega_nl_rad_s", "I_nl": "I_nl_A",
+                  "I_nom": "I_nom_A", "V_nom": "V_nom_V", "Rth_wh": "Rth_wh_K_per_W", "Rth_ha": "Rth_ha_K_per_W",
+                  "tau_w": "tau_w_s", "tau_h": "tau_h_s", "T_w_max": "T_w_max_C"}
+#: Names of the design's own parts in the optimiser's temporary catalog.
+DESIGN_PART = "design part (reproduction)"
+
+
+def _design_catalog(design, folder):
+    """A copy of the catalogs in ``folder`` holding the design's own motor, screw, spring and inductor.
+
+    The study optimiser reads parts from catalogs; the design file may override
+    catalog values (or use parts that are in no catalog, like the UT-SEA's 3 mm
+    screw), so the optimiser gets exactly the design's parts: the motor's row is
+    rewritten with the design's values, and the screw and inductor are
+    added as rows named :data:`DESIGN_PART` (the spring is sized by the study).
+    """
+    import shutil
+
+    import pandas as pd
+
+    from sizing.catalog import catalog_dir
+    src, dst = catalog_dir(), Path(folder)
+    shutil.copytree(src, dst, dirs_exist_ok=True)
+    d, m = design, design.motor
+    motors = pd.read_csv(dst / "motors.csv", dtype=str, keep_default_na=False)
+    row = motors["key"] == m.key
+    if not row.any():
+        motors = pd.concat([motors, pd.DataFrame([{"key": m.key, "vendor": "design file", "type": "BLDC",
+                                                   "source": "design file"}])], ignore_index=True)
+        row = motors["key"] == m.key
+    for field_name, column in _MOTOR_COLUMNS.items():
+        motors.loc[row, column] = repr(float(getattr(m, field_name)))
+    motors.loc[row, "k_e_V_s_per_rad"] = ""
+    motors.to_csv(dst / "motors.csv", index=False)
+
+    def add(table, values):
+        df = pd.read_csv(dst / f"{table}.csv", dtype=str, keep_default_na=False)
+        values = {k: (repr(float(v)) if isinstance(v, (int, float, np.floating)) else str(v))
+                  for k, v in values.items()}
+        pd.concat([df, pd.DataFrame([values])], ignore_index=True).fillna("").to_csv(dst / f"{table}.csv",
+                                                                                    index=False)
+    sc = d.screw
+    add("ballscrews", {"name": DESIGN_PART, "vendor": "design file", "d_nominal_mm": sc.d_nominal * 1e3,
+                       "lead_mm": sc.lead * 1e3, "d_root_mm": sc.d_root * 1e3, "nut_length_mm": sc.nut_length * 1e3,
+                       "Ca_N": sc.Ca, "C0a_N": sc.C0a, "nut_mass_kg": sc.nut_mass, "dn_limit_mm_rpm": sc.dn_limit,
+                       "source": "design file"})
+    if d.inductor is not None:
+        ind = d.inductor
+        add("inductors", {"name": DESIGN_PART, "manufacturer": "design file", "L_H": ind.L, "I_sat_A": ind.I_sat,
+                          "R_dc_ohm": ind.R_dc, "mass_kg": ind.mass, "source": "design file"})
+    return dst
+
+
+def study_optimal_reductions(design, voltages=VOLTAGES):
+    """The reduction the study optimiser picks for the design's own parts at each bus voltage.
+
+    A study (:func:`sizing.study.run_study`) whose design space is the design
+    itself (its motor, drive, inductor, ball screw, arrangement and linkage;
+    catalog copies from :func:`_design_catalog`; a spring of the design's
+    stiffness sized for the force, so that the question stays the reduction's,
+    not the spring's force range) with the belt ratio free in 0.5-8, objective ``max_continuous_torque``, against the design's
+    requirements (70 N·m and 15 rad/s over the range for the UT-SEA); no
+    closed-loop verification (the reduction is an analytic choice). Returns per
+    voltage the ``reduction_at_90deg`` of the optimum, or None where no belt
+    ratio is feasible (the spec cannot be met at that voltage with these parts).
+    """
+    import tempfile
+
+    from sizing.study import run_study
+    d, r = design, design.requirements
+    k_eff = float(spring_model.preloaded_pair_stiffness(d.spring.k)) if d.spring.count == 2 else float(d.spring.k)
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="sizing-reduction-") as tmp:
+        cat = _design_catalog(d, Path(tmp) / "catalogs")
+        raw = {
+            "study": {"name": f"{d.name} reduction", "objectives": ["max_continuous_torque"], "verify": False},
+            "requirements": {"peak_joint_torque_Nm": float(r.peak_torque), "max_joint_speed_rad_s": float(r.peak_speed),
+                             "range_of_motion_deg": math.degrees(r.range), "range_centre": "best"},
+            "design": {"motors": [d.motor.key], "bus_voltages": [float(v) for v in voltages],
+                       "drives": [d.drive.name], "inductors": [DESIGN_PART if d.inductor is not None else "none"],
+                       "belt_ratio": [0.5, 8.0], "ballscrews": [DESIGN_PART], "springs": ["sized"],
+                       "spring_stiffness": float(k_eff),
+                       "arrangements": [d.arrangement], "linkage_b": float(d.linkage.b),
+                       "linkage_c": float(d.linkage.c)},
+        }
+        try:
+            df, _ = run_study(raw, catalog_path=cat)
+        except InputError as err:            # no voltage feasible: the study says why
+            return {float(v): None for v in voltages}, str(err)
+    for V in voltages:
+        rows = df[(df["bus_voltage_V"] == float(V)) & df["stage"].isin(["verify", "feasible"])]
+        out[float(V)] = None if rows.empty else float(rows.sort_values(
+            "continuous_joint_torque_Nm", ascending=False)["reduction_at_90deg"].iloc[0])
+    return out, ""
+
+
+def continuous_joint_torque(design, V_bus, N_p):
+    """Continuous joint torque at standstill at the worst angle of the range for belt ratio N_p [N·m]."""
+    d = replace(design, belt=replace(design.belt, teeth_motor=1.0, teeth_driven=float(N_p)), V_bus=float(V_bus))
+    env = envelopes(d, [V_bus], n_points=20)
+    N_bs, eta_f, _ = drivetrain(d)
+    lo, _, hi = joint_range(d)
+    L_min = float(np.min(linkage.moment_arm(np.array([lo, hi]), d.linkage.b, d.linkage.c)))
+    return continuous_force_at_stall(env, N_bs, eta_f) * L_min
+
+
+def component_metrics(design, plant, i):
+    """The metrics that need only the component models (and the plant's m_k, b_eff, k)."""
+    d = design
+    N_bs, eta_f, eta_b = drivetrain(d)
+    out, extra = {}, {}
+    out["reduction_at_90deg"] = float(linkage.motor_to_joint_ratio(math.pi / 2, N_bs, d.linkage.b, d.linkage.c))
+    out["drivetrain_efficiency_forward"] = eta_f
+    out["drivetrain_efficiency_backward"] = eta_b
+    m_k, b_eff, k = float(plant.m_k[i]), float(plant.b_eff[i]), float(plant.k[i])
+    out["model_m_k_kg"], out["model_b_eff_Ns_per_m"], out["model_k_N_per_m"] = m_k, b_eff, k
+    out["rfsea_spring_force_peak_dB"] = float(arrangement.rfsea_spring_force_peak_db(m_k, b_eff, k))
+    out["rfsea_spring_force_peak_Hz"] = float(arrangement.rfsea_spring_force_peak_frequency_hz(m_k, b_eff, k))
+    # motor envelopes at 48 and 80 V (with the design's inductor), and at 80 V with/without it
+    env = envelopes(d, VOLTAGES)
+    extra["envelope"] = env
+    env80 = envelopes(d, [80.0])
+    out["ripple_pp_A_80V_without_inductor"] = float(np.atleast_1d(env80.ripple_pp_without_inductor)[0])
+    out["ripple_pp_A_80V_with_inductor"] = float(np.atleast_1d(env80.ripple_pp)[0])
+    out["continuous_force_N_80V_without_inductor"] = continuous_force_at_stall(env80, N_bs, eta_f, False)
+    out["continuous_force_N_80V_with_inductor"] = continuous_force_at_stall(env80, N_bs, eta_f, True)
+    # mass of the inductors per the scaling law (the design file may mount them off the actuator)
+    out["inductor_mass_kg"] = 0.0 if d.inductor is None else float(
+        pwm.inductors_installed(d.inductor_count_in_path)
+        * pwm.inductor_mass_estimate(d.inductor.L, d.inductor.I_sat))
+    extra["envelope_at_bus"] = envelopes(d, [d.V_bus])
+    # reductions the spec calls for: the study optimiser where it finds a design, else the
+    # component-level best compromise (flagged infeasible)
+    study_red, why = study_optimal_reductions(d, VOLTAGES)
+    for V in VOLTAGES:
+        opt = optimal_reduction(d, V)
+        if study_red.get(V) is not None:
+            N_bs_1 = ballscrew.motor_rad_per_metre(1.0, d.screw.lead)
+            L90 = float(linkage.moment_arm(math.pi / 2, d.linkage.b, d.linkage.c))
+            opt = {**opt, "reduction_at_90deg": study_red[V], "N_p": study_red[V] / (N_bs_1 * L90),
+                   "method": "study optimiser (sizing.study.run_study, objective max_continuous_torque, "
+                             "belt ratio free, the design's parts, spring sized at its stiffness)", "feasible": True}
+            opt["torque_margin"], opt["speed_margin"] = (float(v) for v in reduction_margins(d, V, opt["N_p"]))
+        elif why:
+            opt = {**opt, "method": opt["method"] + f"; study optimiser: {why}"}
+        else:
+            opt = {**opt, "method": opt["method"] + "; study optimiser: no feasible belt ratio at this voltage"}
+        out[f"optimal_reduction_{V:g}V"] = opt["reduction_at_90deg"]
+        out[f"reduction_min_for_torque_{V:g}V"] = opt["reduction_min_for_torque"]
+        out[f"reduction_max_for_speed_{V:g}V"] = opt["reduction_max_for_speed"]
+        extra[f"optimal_{V:g}V"] = opt
+    tq = {V: continuous_joint_torque(d, V, extra[f"optimal_{V:g}V"]["N_p"]) for V in VOLTAGES}
+    extra["optimal_continuous_torque"] = tq
+    out["continuous_force_gain_80V_vs_48V"] = tq[80.0] / tq[48.0] if tq[48.0] > 0 else float("inf")
+    # FSEA vs RFSEA with the same screw
+    B, N = d.screw.shaft_length, d.screw.nut_length
+    out["range_of_motion_rfsea_m"] = float(arrangement.range_of_motion_rfsea(B, CARRIAGE_LENGTH, N))
+    out["range_of_motion_fsea_m"] = float(arrangement.range_of_motion_fsea(B, CARRIAGE_LENGTH))
+    lo, _, hi = joint_range(d)
+    stroke = float(linkage.stroke(lo, hi, d.linkage.b, d.linkage.c))
+    # RFSEA: B = stroke - C + N from the range of motion, but never less than the nut's own travel
+    # need (stroke + nut, sizing.components.ballscrew.screw_length_for_stroke), as the study does
+    out["screw_length_for_stroke_rfsea_m"] = float(max(arrangement.screw_length_rfsea(stroke, CARRIAGE_LENGTH, N),
+                                                       ballscrew.screw_length_for_stroke(stroke, N)))
+    out["screw_length_for_stroke_fsea_m"] = float(arrangement.screw_length_fsea(stroke, CARRIAGE_LENGTH))
+    return out, extra
+
+
+def compute(design_files=None, *, designs=None, gains=None, settings=BenchSettings(), traces=True):
+    """Compute the reproduction of one or several designs in one bench batch.
+
+    Parameters
+    ----------
+    design_files : sequence of path-like or None
+        Design files (the first design of each); default the UT-SEA's.
+    designs : sequence of ActuatorDesign or None
+        Instead of files.
+    gains : ``"paper"`` (Kp 0.072 A/N and the paper's cut-offs), ``"rule"`` (the tool's rule),
+        or None: the design file's ``[design.controller] gains``.
+    settings : BenchSettings
+
+    Returns
+    -------
+    list of Reproduction
+    """
+    from sizing.design import load_design, plant_parameters
+
+    files = []
+    if designs is None:
+        files = [Path(f) for f in (design_files or [default_design_file()])]
+        designs = [load_design(f)[0] for f in files]
+    designs = list(designs)
+    plant = plant_parameters(designs)
+    d0 = designs[0]
+    gains = gains or d0.controller.gains
+    bench, bench_extra = run_bench(plant, T=1.0 / d0.controller.rate, gains=gains, paper=d0.controller.paper,
+                                   requirements=d0.requirements, settings=settings, traces=traces)
+    out = []
+    for i, d in enumerate(designs):
+        comp, comp_extra = component_metrics(d, plant, i)
+        metrics = {**comp, **bench[i]}
+        ordered = {k: metrics[k] for k in UNITS if k in metrics}
+        ordered.update({k: v for k, v in metrics.items() if k not in ordered})
+        out.append(Reproduction(d, ordered, {**comp_extra, **bench_extra[i], "plant_mass": float(plant.mass[i])},
+                                settings, gains, str(files[i]) if files else ""))
+    return out
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _explain(metric, computed, pub, rep):
+    """Why the computed value differs from the published one, as far as the models tell."""
+    x = rep.extra
+    if pub is None:
+        return ""
+    if metric == "lift_peak_output_power_W":
+        return ("The bench searches the fastest raise the model tracks within its limits "
+                f"(binding: {x.get('lift_binding') or 'none'}); the paper reports one measured lift and does not "
+                "give its timing. "
+                "The arm (J_a, B_a) is from a later model, the friction and the sprung mass are assumptions "
+                "(design file), and current saturation is allowed, so the peak power is an upper estimate "
+                "of what the same hardware could show.")
+    if metric == "power_to_weight_W_per_kg":
+        return ("Ratio of the lift's peak power (above) and the mass (below): both differences carry over.")
+    if metric == "mass_kg":
+        return ("Only the motor mass (0.30 kg) is a datasheet value; the rest of the roll-up (housing, nut, "
+                "springs, pushrod) is assumed in the design file, so the mass is the least certain input.")
+    if metric == "swing_duration_s":
+        if not np.isfinite(computed):
+            return ("No swing duration up to the search's longest met the tracking tolerance "
+                    f"(binding: {x.get('swing_binding') or 'unknown'}): with the {rep.gains} gains the model's "
+                    "position loop does not track within 3 deg; the paper's tolerance is not stated.")
+        return (f"The search stops at the first hard limit ({x.get('swing_binding') or 'none'}); the paper "
+                "reports one swing, not a search.")
+    if metric == "swing_peak_motor_speed_rpm":
+        share = computed / pub.value
+        return (f"The model's swing reaches {100 * share:.0f} % of the 25 000 rpm mechanical limit "
+                f"(binding limit of a faster swing: {x.get('swing_binding') or 'none'}); the paper reports "
+                "reaching it.")
+    if metric == "drivetrain_efficiency_forward":
+        return ("Model: belt 0.97 [assumption] x ball screw from its lead angle and mu 0.005 [assumption].")
+    return ""
+
+
+def validation_rows(rep):
+    """Rows of validation.csv: every metric, with the published value and difference where known."""
+    rows = []
+    for name, value in rep.metrics.items():
+        pub = published_for(name)
+        row = {"metric": name, "unit": UNITS.get(name, ""), "computed": value,
+               "description": DESCRIPTIONS.get(name, ""), "published": "", "relation": "",
+               "published_source": "", "difference": "", "difference_pct": "", "agrees": "", "explanation": ""}
+        if pub is not None:
+            row.update(published=pub.value, relation=pub.relation, published_source=pub.source)
+            if np.isfinite(value):
+                diff = value - pub.value
+                row["difference"] = diff
+                row["difference_pct"] = 100.0 * diff / pub.value
+                row["agrees"] = {"=": abs(diff) <= 0.15 * abs(pub.value), "<": value < pub.value,
+                                 ">": value > pub.value}[pub.relation]
+            row["explanation"] = _explain(name, value, pub, rep)
+        rows.append(row)
+    return rows
+
+
+def write_metrics(rep, path):
+    """metrics.json: the metrics (flat, SI unless the name says otherwise) and a ``_meta`` table."""
+    data = {k: (None if not np.isfinite(v) else float(v)) for k, v in rep.metrics.items()}
+    data["_meta"] = {
+        "design_file": rep.design_file, "design": rep.design.name, "gains": rep.gains,
+        "bench_settings": rep.settings.label, "units": {k: UNITS.get(k, "") for k in rep.metrics},
+        "optimal_reduction_method": {f"{V:g}V": rep.extra[f"optimal_{V:g}V"]["method"] for V in VOLTAGES},
+        "optimal_reduction_feasible": {f"{V:g}V": rep.extra[f"optimal_{V:g}V"]["feasible"] for V in VOLTAGES},
+        "note": "every value computed from the models; published values are only in validation.csv",
+    }
+    Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    return Path(path)
+
+
+def write_validation(rep, path):
+    """validation.csv (see :func:`validation_rows`)."""
+    rows = validation_rows(rep)
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return Path(path)
+
+
+# --------------------------------------------------------------------------- report
+
+
+def _requirement_points(design, V_bus):
+    """Spec points on the motor shaft: (label, omega_m [rad/s], tau_m [N·m])."""
+    d = design
+    N_bs, eta_f, _ = drivetrain(d)
+    lo, best, hi = joint_range(d)
+    L = linkage.moment_arm(np.array([lo, best, hi]), d.linkage.b, d.linkage.c)
+    tau_loss0 = float(motor_model.loss_torque(d.motor, 0.0))
+    tau_m = d.requirements.peak_torque / (N_bs * float(L.min()) * eta_f) + tau_loss0
+    w_m = d.requirements.peak_speed * N_bs * float(L.max())
+    return [(f"{d.requirements.peak_torque:g} N·m at the worst angle", 0.0, tau_m),
+            (f"{d.requirements.peak_speed:g} rad/s at the best angle", w_m, float(motor_model.loss_torque(d.motor, w_m)))]
+
+
+def build_report(rep):
+    """The reproduction report as a :class:`~sizing.report.document.Document`."""
+    d, m, x = rep.design, rep.metrics, rep.extra
+    doc = Document("UT-SEA reproduction: model predictions beside the paper",
+                   f"{PAPER}. Design file: {rep.design_file or d.name}; gains: {rep.gains}; "
+                   f"bench settings: {rep.settings.label}.")
+    doc.paragraph("Every value in the 'computed' columns comes from the tool's models (component models and "
+                  "the closed-loop virtual test bench). Published values are shown beside them only where the "
+                  "paper gives one (source in each row); they never enter a computation.", "note")
+
+    doc.heading("Predictions and published values")
+    rows = []
+    for r in validation_rows(rep):
+        if r["published"] == "":
+            continue
+        comp = fmt(r["computed"])
+        rows.append((r["metric"], r["unit"], comp, f"{r['relation']} {fmt(r['published'])}".strip(),
+                     r["published_source"], fmt(r["difference"]) if r["difference"] != "" else "-",
+                     {True: "yes", False: "no", "": "-"}[r["agrees"]], r["explanation"]))
+    doc.table(["metric", "unit", "computed (model)", "published", "source", "difference", "agrees",
+               "explanation"], rows, caption="Model predictions beside the paper's published values",
+              kinds=("", "", "computed", "published", "published", "difference", "", ""),
+              notes="agrees: within 15 % for a value, on the right side for a bound.")
+    doc.table(["metric", "value", "unit", "what it is"],
+              [(k, fmt(v, 4), UNITS.get(k, ""), DESCRIPTIONS.get(k, "")) for k, v in m.items()],
+              caption="All computed metrics (metrics.json)", kinds=("", "computed", "", ""))
+    add_power_to_weight(doc, [("UT-SEA model", m["power_to_weight_W_per_kg"], "bench lift peak power / mass")],
+                        title="Power-to-weight against published actuators")
+
+    doc.heading("The design")
+    add_sheet(doc, design_sheet(d, x["envelope_at_bus"], m, plant_mass=x["plant_mass"]))
+    masses = mass_breakdown(d)
+    doc.figure(figures.bar_figure(list(masses), list(masses.values()), xlabel="mass [kg]",
+                                  title="Mass breakdown (design file roll-up)"), "mass-breakdown",
+               "Mass of each part [kg]")
+
+    doc.heading("Motor operating range at 48 V and 80 V (paper Fig. 2)")
+    env = x["envelope"]
+    doc.figure(figures.envelope_figure(env, _requirement_points(d, d.V_bus),
+                                       title=f"{d.motor.key} on {d.drive.name}: 48 V and 80 V"),
+               "envelope", "Peak (light) and continuous (dark) torque-speed regions of the motor at 48 V and "
+                           "80 V with the series inductor; markers: the knee spec mapped to the motor shaft.")
+    doc.heading("What the series inductor buys at 80 V")
+    doc.table(["quantity", "without inductor", "with inductor", "unit"], [
+        ("worst-duty ripple peak-to-peak", fmt(m["ripple_pp_A_80V_without_inductor"]),
+         fmt(m["ripple_pp_A_80V_with_inductor"]), "A"),
+        ("continuous force at standstill", fmt(m["continuous_force_N_80V_without_inductor"]),
+         fmt(m["continuous_force_N_80V_with_inductor"]), "N"),
+        ("inductor mass, all leads (scaling law)", "0", fmt(m["inductor_mass_kg"]), "kg"),
+    ], caption="80 V, drive PWM frequency", kinds=("", "computed", "computed", ""))
+
+    doc.heading("Closed-loop bench (paper Fig. 7, 9, 14-16)")
+    add_bench_figures(doc, m, x)
+    doc.paragraph(f"The plant model's own m_k is {fmt(m['model_m_k_kg'])} kg and b_eff "
+                  f"{fmt(m['model_b_eff_Ns_per_m'])} N·s/m; the identification sees the closed PID loop, so "
+                  "its fit need not equal them.")
+    doc.heading("FSEA vs RFSEA for the same parts (paper Fig. 6)")
+    m_k, b_eff = m["model_m_k_kg"], m["model_b_eff_Ns_per_m"]
+    k, b_b = m["model_k_N_per_m"], float(d.b_b)
+    fr = np.geomspace(0.5, 100.0, 400)
+    H = [("FSEA spring (3)", arrangement.frequency_response(*arrangement.spring_force_ratio_fsea(b_eff, k), fr)),
+         ("RFSEA spring (4)", arrangement.frequency_response(*arrangement.spring_force_ratio_rfsea(m_k, b_eff, k), fr)),
+         ("FSEA motor (5)", arrangement.frequency_response(*arrangement.motor_force_ratio_fsea(m_k, b_eff, k), fr)),
+         ("RFSEA motor (6)", arrangement.frequency_response(*arrangement.motor_force_ratio_rfsea(m_k, b_eff, b_b, k),
+                                                            fr))]
+    doc.figure(figures.frequency_response_figure(fr, H, title="Internal force per output force"),
+               "fsea-rfsea", "Spring and motor force per output force, eqs. (3)-(6), with the model's m_k, b_eff, "
+                             "b_b and k.")
+    doc.table(["quantity", "FSEA", "RFSEA", "unit"], [
+        ("range of motion with the same screw", fmt(m["range_of_motion_fsea_m"] * 1e3),
+         fmt(m["range_of_motion_rfsea_m"] * 1e3), "mm"),
+        ("screw length for the required stroke", fmt(m["screw_length_for_stroke_fsea_m"] * 1e3),
+         fmt(m["screw_length_for_stroke_rfsea_m"] * 1e3), "mm"),
+        ("peak spring force per output force", "<= 0 dB", fmt(m["rfsea_spring_force_peak_dB"]), "dB"),
+    ], caption=f"Screw {d.screw.shaft_length * 1e3:g} mm, nut {d.screw.nut_length * 1e3:g} mm, carriage "
+               f"{CARRIAGE_LENGTH * 1e3:g} mm [assumption]", kinds=("", "computed", "computed", ""))
+
+    doc.heading("The reduction the spec calls for at 48 V and 80 V")
+    rows = []
+    for V in VOLTAGES:
+        o = x[f"optimal_{V:g}V"]
+        rows.append((f"{V:g}", fmt(o["N_p"]), fmt(o["reduction_at_90deg"]), fmt(o["reduction_min_for_torque"]),
+                     fmt(o["reduction_max_for_speed"]), "yes" if o["feasible"] else "no",
+                     fmt(o["torque_margin"]), fmt(o["speed_margin"]), fmt(x["optimal_continuous_torque"][V])))
+    doc.table(["bus [V]", "belt ratio", "chosen ratio at 90 deg", "min. for torque", "max. for speed", "spec met",
+               "torque margin", "speed margin", "continuous joint torque [N·m]"], rows,
+              caption=f"Against {d.requirements.peak_torque:g} N·m and {d.requirements.peak_speed:g} rad/s over "
+                      f"{math.degrees(d.requirements.range):g} deg; the UT-SEA: {fmt(m['reduction_at_90deg'])}",
+              kinds=("", "computed", "computed", "computed", "computed", "computed", "computed", "computed",
+                     "computed"),
+              notes="48 V: " + x["optimal_48V"]["method"] + ". 80 V: " + x["optimal_80V"]["method"] + ".")
+    doc.heading("Spec check")
+    doc.paragraph(f"Peak joint torque available at the worst angle: {fmt(m['spec_torque_min_Nm'])} N·m "
+                  f"(required {d.requirements.peak_torque:g}); joint speed reachable at every angle "
+                  f"{fmt(m['spec_speed_max_rad_s'])} rad/s (required {d.requirements.peak_speed:g}); "
+                  f"spec {'met' if x.get('spec_ok') else 'not met'}"
+                  + (f", binding: {x['spec_binding']}" if x.get("spec_binding") else "") + ".")
+    doc.heading("Sources")
+    doc.bullets([f"{p.metric}: {p.source}" for p in PUBLISHED_VALUES]
+                + [f"design inputs: {rep.design_file or 'studies/ut_sea.toml'} (labels [paper], [MGDB], "
+                   "[later model], [assumption] in the file)"])
+    return doc
+
+
+def write_outputs(rep, out_dir):
+    """Write metrics.json, validation.csv, report.html, report.md (+ figures/) into ``out_dir``."""
+    from sizing.report.html import write_html
+    from sizing.report.markdown import write_markdown
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"metrics": write_metrics(rep, out / "metrics.json"),
+             "validation": write_validation(rep, out / "validation.csv")}
+    doc = build_report(rep)
+    paths["html"] = write_html(doc, out / "report.html")
+    paths["markdown"] = write_markdown(doc, out / "report.md")
+    return paths
+
+
+def reproduce_ut_sea(out_dir, design_file=None, *, gains=None, quick=False, extra_design_files=()):
+    """Reproduce the UT-SEA paper with the models and write the outputs into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Output folder (created).
+    design_file : path-like or None
+        Default ``studies/ut_sea.toml``.
+    gains : ``"paper"``, ``"rule"`` or None (the design file's choice).
+    quick : bool
+        Coarser numerical settings (:meth:`BenchSettings.quick`).
+    extra_design_files : sequence of path-like
+        More designs computed in the same bench batch (sensitivity checks); their
+        metrics are returned, not written.
+
+    Returns
+    -------
+    list of dict
+        The metrics of the design and of each extra design, in order.
+    """
+    files = [Path(design_file) if design_file else default_design_file(), *map(Path, extra_design_files)]
+    settings = BenchSettings.quick() if quick else BenchSettings()
+    reps = compute(files, gains=gains, settings=settings)
+    write_outputs(reps[0], out_dir)
+    return [r.metrics for r in reps]

@@ -1,0 +1,480 @@
+"""The study report: ``sizing report DIR`` (and ``sizing run STUDY --out DIR``) -> DIR/report.html, report.md.
+
+Reads what :func:`sizing.study.run_study` wrote into DIR (``candidates.parquet``,
+``summary.json``) and lays out:
+
+1. the requirements and limits (from the study file the summary names);
+2. the design space and the funnel: how many candidates each stage (screening,
+   optimisation, closed-loop verification) removed, and why;
+3. the Pareto fronts: mass vs continuous torque, power-to-weight vs force bandwidth;
+4. the power-to-weight of the best candidates beside the published actuators of
+   the catalog (bar chart + table; computed and published values apart);
+5. the chosen design: a datasheet-style specification sheet, its mass
+   breakdown, the motor envelope at its bus voltage with the requirement points,
+   and, by re-running the virtual bench on it (the study keeps no traces), its
+   force frequency responses and swing / lift / efficiency traces.
+
+Entry point: :func:`write_study_report`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sizing.errors import InputError
+from sizing.report import figures
+from sizing.report.closed_loop import BenchSettings, add_bench_figures, run_bench
+from sizing.report.comparison import add_power_to_weight
+from sizing.report.document import Document, fmt
+from sizing.report.sheet import SheetEntry, add_sheet
+from sizing.units import rad_s_to_rpm
+
+#: Stages of the candidate table in pipeline order (sizing.study.rank.STAGES).
+STAGES = ("screen", "optimise", "verify", "feasible")
+#: Pareto fronts drawn: (x column, x label, x sense, y column, y label, y sense); sense +1 minimise.
+FRONTS = (
+    ("mass_kg", "actuator mass [kg]", 1.0, "continuous_joint_torque_Nm", "continuous joint torque [N·m]", -1.0),
+    ("force_bandwidth_Hz", "force bandwidth, full controller [Hz]", -1.0, "power_to_weight_W_per_kg",
+     "power-to-weight [W/kg]", -1.0),
+)
+#: Columns of the Pareto-set table: (column, header, scale, digits).
+DESIGN_COLUMNS = (
+    ("motor", "motor", None, 0), ("bus_voltage_V", "bus [V]", 1.0, 3), ("inductor", "inductor", None, 0),
+    ("belt_ratio", "belt", 1.0, 3), ("screw", "screw", None, 0), ("spring", "spring", None, 0),
+    ("spring_stiffness_N_per_m", "k [N/mm]", 1e-3, 3), ("arrangement", "arr.", None, 0),
+    ("linkage_b_m", "b [mm]", 1e3, 3), ("linkage_c_m", "c [mm]", 1e3, 3), ("mass_kg", "mass [kg]", 1.0, 3),
+    ("continuous_joint_torque_Nm", "cont. torque [N·m]", 1.0, 3),
+    ("power_to_weight_W_per_kg", "P/m [W/kg]", 1.0, 3), ("force_bandwidth_Hz", "bandwidth [Hz]", 1.0, 3),
+    ("stage", "stage", None, 0),
+)
+
+
+def load_results(out_dir):
+    """(candidate table, summary) of a study output folder; InputError if they are missing.
+
+    An interrupted run has no ``candidates.parquet``; its ``candidates.partial.parquet``
+    (written on request) is used instead and the summary is marked incomplete.
+    """
+    out = Path(out_dir)
+    table, summary = out / "candidates.parquet", out / "summary.json"
+    partial = out / "candidates.partial.parquet"
+    if not table.is_file() and partial.is_file():
+        table = partial
+    for p in (table, summary):
+        if not p.is_file():
+            raise InputError("missing study result (run 'sizing run STUDY --out DIR' first)", file=str(p))
+    summary_data = json.loads(summary.read_text(encoding="utf-8"))
+    if table == partial:
+        summary_data["complete"] = False
+    return pd.read_parquet(table), summary_data
+
+
+def load_study_of(summary, out_dir=None):
+    """The :class:`~sizing.study.spec.Study` a summary came from, or None when it cannot be found.
+
+    Tries ``summary["study_raw"]`` (the study's data, if the pipeline stores it),
+    then ``summary["study_file"]`` as given, relative to the working directory and
+    to the output folder's parents; applies ``summary["overrides"]``.
+    """
+    from sizing.study import load_study
+    overrides = summary.get("overrides") or ()
+    if isinstance(summary.get("study_raw"), dict):
+        return load_study(summary["study_raw"], overrides)
+    name = summary.get("study_file")
+    if not name or name == "<dict>":
+        return None
+    candidates = [Path(name)]
+    if out_dir is not None and not Path(name).is_absolute():
+        candidates += [p / name for p in Path(out_dir).resolve().parents]
+    for path in candidates:
+        if path.is_file():
+            return load_study(path, overrides)
+    return None
+
+
+def _num(row, col):
+    try:
+        v = float(row.get(col, np.nan))
+    except (TypeError, ValueError):
+        return float("nan")
+    return v
+
+
+def distinct_designs(df):
+    """Optimised designs (stage verify or feasible), one row per distinct design."""
+    sel = df[df["stage"].isin(["verify", "feasible"])].copy()
+    if sel.empty:
+        return sel
+    key = pd.DataFrame({"c": sel["combination"], "n": sel["belt_ratio"].round(4),
+                        "b": sel["linkage_b_m"].round(6), "l": sel["linkage_c_m"].round(6)})
+    sel = sel.assign(_stage=sel["stage"].map({"feasible": 0, "verify": 1}))
+    sel = sel.sort_values("_stage", kind="stable")
+    return sel.loc[~key.loc[sel.index].duplicated()].drop(columns="_stage")
+
+
+def front_mask(x, y, sx, sy):
+    """Pareto mask of (x, y) with senses (+1 minimise, -1 maximise); NaN rows never on the front."""
+    from sizing.study.rank import pareto_mask
+    return pareto_mask(np.column_stack([sx * np.asarray(x, float), sy * np.asarray(y, float)]))
+
+
+def funnel_stages(df, primary):
+    """(name, remaining, removed, reason) per stage for the primary objective's rows."""
+    rows = df[df["objective"] == primary] if "objective" in df else df
+    stage = rows["stage"]
+    reason = rows["reason"].fillna("").astype(str)
+
+    def top(mask, prefix):
+        r = reason[mask].str.replace(rf"^{prefix}:\s*", "", regex=True).str.split(";").str[0]
+        r = r.str.split("+").str[0].str.replace(r"\[.*", "", regex=True).str.strip()
+        counts = r[r != ""].value_counts()
+        return ", ".join(f"{k} {v}" for k, v in counts.head(3).items())
+
+    n = len(rows)
+    after_screen = int((stage != "screen").sum())
+    after_opt = int(stage.isin(["verify", "feasible"]).sum())
+    feasible = int((stage == "feasible").sum())
+    return [
+        ("design space (enumerated)", n, 0, ""),
+        ("screening (analytic)", after_screen, n - after_screen, top(stage == "screen", "screen")),
+        ("optimisation (GP)", after_opt, after_screen - after_opt, top(stage == "optimise", "optimise")),
+        ("closed-loop verification", feasible, after_opt - feasible, top(stage == "verify", "verify")),
+    ]
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _requirements(doc, study, summary):
+    doc.heading("Requirements")
+    if study is None:
+        doc.paragraph(f"The study file ({summary.get('study_file')}) was not found from here; the requirements "
+                      "are not repeated. The best design's figures below are checked against them.", "warning")
+        return
+    r, lim = study.requirements, study.limits
+    pts = "; ".join(f"{t:g} N·m at {w:g} rad/s" for t, w in np.asarray(r.points, dtype=float))
+    rows = [("peak joint torque", fmt(r.peak_torque), "N·m"), ("maximum joint speed", fmt(r.max_speed), "rad/s"),
+            ("torque-speed points (over the whole range)", pts, ""),
+            ("continuous joint torque", fmt(r.continuous_torque), "N·m"),
+            ("range of motion", fmt(math.degrees(r.range_of_motion)), "deg"),
+            ("range centre", "linkage's best angle" if r.range_centre is None
+             else fmt(math.degrees(r.range_centre)), "deg"),
+            ("force bandwidth", fmt(r.force_bandwidth), "Hz"),
+            ("duty cycle", "given" if r.duty_cycle is not None else "none", ""),
+            ("ambient", fmt(lim.T_amb), "°C"),
+            ("winding limit", "each motor's" if lim.T_w_max is None else fmt(lim.T_w_max), "°C"),
+            ("max PWM ripple (peak-to-peak)", "-" if lim.ripple_max is None else fmt(lim.ripple_max), "A"),
+            ("safety: screw static / buckling / spring force",
+             f"{lim.screw_static_safety:g} / {lim.screw_buckling_safety:g} / {lim.spring_force_safety:g}", "-")]
+    doc.table(["requirement", "value", "unit"], rows, caption=f"Study '{study.name}'"
+              + (f": {study.description}" if study.description else ""))
+
+
+def _design_space(doc, study, df):
+    doc.heading("Design space")
+    first = df[df["objective"] == df["objective"].iloc[0]] if "objective" in df else df
+    rows = []
+    for col, label in (("motor", "motors"), ("bus_voltage_V", "bus voltages [V]"), ("drive", "drives"),
+                       ("pwm_frequency_Hz", "PWM frequencies [Hz]"), ("inductor", "inductors"),
+                       ("screw", "ball screws"), ("spring", "springs"), ("arrangement", "arrangements")):
+        if col in first:
+            values = list(dict.fromkeys(first[col].astype(str)))
+            shown = ", ".join(values[:8]) + (f", ... ({len(values)} in all)" if len(values) > 8 else "")
+            rows.append((label, str(len(values)), shown))
+    if study is not None:
+        d = study.design
+        rows.append(("belt ratio range", "continuous", f"{d.belt_ratio[0]:g} to {d.belt_ratio[1]:g}"))
+        rows.append(("linkage b range [mm]", "continuous", f"{d.linkage_b[0] * 1e3:g} to {d.linkage_b[1] * 1e3:g}"))
+        rows.append(("linkage c range [mm]", "continuous", f"{d.linkage_c[0] * 1e3:g} to {d.linkage_c[1] * 1e3:g}"))
+        if d.spring_stiffness:
+            rows.append(("sized-spring stiffness [N/mm]", "continuous",
+                         f"{d.spring_stiffness[0] / 1e3:g} to {d.spring_stiffness[1] / 1e3:g}"))
+    doc.table(["axis", "choices", "values"], rows, caption=f"{len(first)} discrete combinations "
+              "(each optimised over the continuous variables)")
+
+
+def _funnel(doc, df, summary):
+    primary = summary["objectives"][0]
+    stages = funnel_stages(df, primary)
+    doc.heading("Funnel: what each stage removed, and why")
+    doc.figure(figures.funnel_figure(stages), "funnel",
+               f"Candidates left after each stage (objective '{primary}'); the reasons are the checks or "
+               "constraints that rejected the most.")
+    doc.table(["stage", "left", "removed", "main reasons"],
+              [(n, str(left), str(rem), why or "-") for n, left, rem, why in stages],
+              caption="Funnel", kinds=("", "computed", "computed", ""))
+    rej = summary.get("screen_rejections") or {}
+    if rej:
+        doc.table(["screening check", "combinations rejected"],
+                  [(k, str(v)) for k, v in sorted(rej.items(), key=lambda kv: -kv[1]) if v],
+                  caption="Screening checks (a combination may fail several)")
+
+
+def _fronts(doc, designs, chosen):
+    doc.heading("Pareto fronts")
+    if designs.empty:
+        doc.paragraph("No design passed the optimiser: no front to draw.", "warning")
+        return
+    feasible = (designs["stage"] == "feasible").to_numpy()
+    pool = feasible if feasible.any() else np.ones(len(designs), dtype=bool)
+    for xc, xl, sx, yc, yl, sy in FRONTS:
+        x = pd.to_numeric(designs[xc], errors="coerce").to_numpy(float)
+        y = pd.to_numeric(designs[yc], errors="coerce").to_numpy(float)
+        ok = np.isfinite(x) & np.isfinite(y)
+        if not ok.any():
+            doc.paragraph(f"{yl} vs {xl}: no values (the closed-loop verification did not run).", "note")
+            continue
+        mask = np.zeros(len(designs), dtype=bool)
+        sel = ok & pool
+        mask[sel] = front_mask(x[sel], y[sel], sx, sy)
+        star = None       # position of the chosen design among the drawn points
+        is_chosen = (designs["candidate"].to_numpy() == chosen) & ok
+        if chosen is not None and is_chosen.any():
+            star = int(np.flatnonzero(is_chosen[ok])[0])
+        doc.figure(figures.pareto_figure(x[ok], y[ok], mask[ok], xlabel=xl, ylabel=yl,
+                                         title=f"{yl.split(' [')[0]} vs {xl.split(' [')[0]}", chosen=star),
+                   f"pareto-{xc}-{yc}",
+                   f"{yl} against {xl} of every optimised design ({'feasible' if feasible.any() else 'optimised'}"
+                   " designs form the front); star: the chosen design.")
+    top = designs.copy()
+    top["_f"] = front_mask(top["mass_kg"], top["continuous_joint_torque_Nm"], 1.0, -1.0) & pool
+    top = top.sort_values(["_f", "mass_kg"], ascending=[False, True]).head(12)
+    rows = []
+    for _, r in top.iterrows():
+        cells = []
+        for col, _, scale, digits in DESIGN_COLUMNS:
+            v = r.get(col, "")
+            cells.append(str(v) if scale is None else fmt(_num(r, col) * scale, digits))
+        rows.append(cells)
+    doc.table([h for _, h, _, _ in DESIGN_COLUMNS], rows,
+              caption="Designs on the mass / continuous-torque front first, then the lightest others",
+              kinds=tuple("computed" if s is not None else "" for _, _, s, _ in DESIGN_COLUMNS))
+
+
+def _row_sheet(row, study, bench_metrics=None):
+    """Specification sheet of a candidate-table row (plus the bench's efficiency, if it ran)."""
+    r = lambda c: _num(row, c)  # noqa: E731
+    P, T, M = "parts", "transmission", "mass"
+    O = "output (over the required range)"
+    D = "dynamics and efficiency"
+    k = r("spring_stiffness_N_per_m")
+    E = [SheetEntry(P, "arrangement", str(row.get("arrangement"))),
+         SheetEntry(P, "motor", str(row.get("motor"))),
+         SheetEntry(P, "drive", str(row.get("drive")), "", f"PWM {fmt(r('pwm_frequency_Hz') / 1e3)} kHz"),
+         SheetEntry(P, "bus voltage", fmt(r("bus_voltage_V")), "V"),
+         SheetEntry(P, "series inductor", str(row.get("inductor")), "",
+                    f"{fmt(r('inductance_H') * 1e3)} mH" if np.isfinite(r("inductance_H")) else ""),
+         SheetEntry(P, "ball screw", str(row.get("screw")), "",
+                    f"lead {fmt(r('screw_lead_m') * 1e3)} mm, d {fmt(r('screw_diameter_m') * 1e3)} mm"),
+         SheetEntry(P, "spring", str(row.get("spring")), "", f"effective {fmt(k / 1e3)} N/mm"),
+         SheetEntry(P, "linkage", f"b {fmt(r('linkage_b_m') * 1e3)} mm, c {fmt(r('linkage_c_m') * 1e3)} mm"),
+         SheetEntry(T, "belt ratio", f"{fmt(r('belt_ratio'))}:1"),
+         SheetEntry(T, "motor-to-joint ratio at 90 deg", fmt(r("reduction_at_90deg")), "-"),
+         SheetEntry(T, "motor-to-joint ratio over the range", f"{fmt(r('ratio_min'))} to {fmt(r('ratio_max'))}", "-"),
+         SheetEntry(T, "drivetrain efficiency (forward)", fmt(r("efficiency_forward")), "-")]
+    for col in row.index:
+        if col.startswith("mass_") and col.endswith("_kg") and col != "mass_kg":
+            v = r(col)
+            if np.isfinite(v) and v > 0:
+                E.append(SheetEntry(M, col[5:-3].replace("_", " "), fmt(v), "kg"))
+    E.append(SheetEntry(M, "total (actuator)", fmt(r("mass_kg")), "kg"))
+    N_bs = 2 * math.pi * r("belt_ratio") / r("screw_lead_m")          # eq. (7)
+    E += [SheetEntry(O, "peak force", fmt(r("peak_force_N")), "N"),
+          SheetEntry(O, "continuous force", fmt(r("continuous_joint_torque_Nm") * N_bs / r("ratio_min")), "N",
+                     "continuous joint torque / smallest moment arm"),
+          SheetEntry(O, "peak joint torque (worst angle)", fmt(r("peak_joint_torque_Nm")), "N·m"),
+          SheetEntry(O, "continuous joint torque (worst angle)", fmt(r("continuous_joint_torque_Nm")), "N·m"),
+          SheetEntry(O, "continuous current", fmt(r("continuous_current_A")), "A"),
+          SheetEntry(O, "maximum joint speed (every angle)", fmt(r("max_joint_speed_rad_s")), "rad/s"),
+          SheetEntry(O, "actuator speed at that joint speed", fmt(r("max_joint_speed_rad_s") * r("ratio_max") / N_bs),
+                     "m/s", "largest moment arm"),
+          SheetEntry(O, "range of motion", f"{fmt(math.degrees(r('theta_min_rad')))} to "
+                                           f"{fmt(math.degrees(r('theta_max_rad')))}", "deg",
+                     f"stroke {fmt(r('stroke_m') * 1e3)} mm, screw {fmt(r('screw_length_m') * 1e3)} mm"),
+          SheetEntry(O, "PWM ripple (worst duty)", fmt(r("ripple_pp_A")), "A"),
+          SheetEntry(D, "force bandwidth (full controller)", fmt(r("force_bandwidth_Hz")), "Hz"),
+          SheetEntry(D, "PID-loop resonance", fmt(r("pid_resonance_Hz")), "Hz"),
+          SheetEntry(D, "peak output power", fmt(r("peak_output_power_W")), "W", str(row.get("power_basis", ""))),
+          SheetEntry(D, "power-to-weight", fmt(r("power_to_weight_W_per_kg")), "W/kg"),
+          SheetEntry(D, "reflected mass of rotor and pulleys", fmt(r("reflected_mass_kg")), "kg")]
+    if bench_metrics:
+        E.append(SheetEntry(D, "efficiency forward / backward (bench)",
+                            f"{fmt(bench_metrics['efficiency_forward'])} / {fmt(bench_metrics['efficiency_backward'])}",
+                            "-", "efficiency experiment, 9 kg"))
+    return E
+
+
+def _parts_of(row):
+    """Motor, drive (PWM of the row) and inductor of a row from the catalog."""
+    from dataclasses import replace
+
+    from sizing import catalog
+    from sizing.components import pwm
+    motor = catalog.get_motor(str(row["motor"]))
+    drive = catalog.get_drive(str(row["drive"]))
+    if np.isfinite(_num(row, "pwm_frequency_Hz")):
+        drive = replace(drive, f_pwm=_num(row, "pwm_frequency_Hz"))
+    name = str(row.get("inductor", "none"))
+    inductor = None
+    if name != "none" and np.isfinite(_num(row, "inductance_H")) and _num(row, "inductance_H") > 0:
+        try:
+            inductor = catalog.get_inductor(name)
+        except InputError:
+            inductor = pwm.scaling_law_inductor(_num(row, "inductance_H"), float(drive.I_peak), name=name)
+    return motor, drive, inductor
+
+
+def _envelope(doc, row, study):
+    from sizing.envelope import operating_envelope
+    motor, drive, inductor = _parts_of(row)
+    V = _num(row, "bus_voltage_V")
+    env = operating_envelope(motor, V, drive, inductor)
+    eta, n_lo, n_hi = _num(row, "efficiency_forward"), _num(row, "ratio_min"), _num(row, "ratio_max")
+    pts = [(f"{_num(row, 'peak_joint_torque_Nm'):g} N·m at the smallest ratio", 0.0,
+            _num(row, "peak_joint_torque_Nm") / (n_lo * eta))]
+    if study is not None:
+        pts = []
+        for tau, w in np.asarray(study.requirements.points, dtype=float):
+            pts.append((f"spec {tau:g} N·m, {w:g} rad/s", w * n_hi if w > 0 else w * n_lo,
+                        tau / (n_lo * eta) if tau > 0 else 0.0))
+    doc.figure(figures.envelope_figure(env, pts, title=f"{motor.key} at {V:g} V on {drive.name}"),
+               "envelope", "Motor envelope at the chosen bus voltage (peak light, continuous dark); markers: "
+                           "the requirement points on the motor shaft (torque through the smallest "
+                           "motor-to-joint ratio of the range, speed through the largest).")
+    doc.paragraph(f"Maximum motor speed {fmt(rad_s_to_rpm(float(np.atleast_1d(env.max_speed)[0])), 4)} rpm, "
+                  f"worst-duty ripple {fmt(float(np.atleast_1d(env.ripple_pp)[0]))} A peak-to-peak.")
+
+
+def chosen_plant(row, study):
+    """The bench plant (:class:`sizing.design.PlantParams`, n = 1) of a candidate-table row.
+
+    Rebuilt the way the study's verification builds it: the row's combination
+    (:func:`sizing.study.enumerate.enumerate_combinations`), the exact models at
+    its belt ratio, linkage and spring stiffness (:func:`sizing.study.actuator.evaluate`),
+    then :func:`sizing.study.verify.build_plant`.
+    """
+    from sizing.study import actuator as act
+    from sizing.study import verify as ver
+    from sizing.study.enumerate import enumerate_combinations
+    combos = enumerate_combinations(study).take(np.array([int(row["combination"])]))
+    N_p = np.array([_num(row, "belt_ratio")])
+    b, c = np.array([_num(row, "linkage_b_m")]), np.array([_num(row, "linkage_c_m")])
+    k = _num(row, "spring_stiffness_N_per_m")
+    ev = act.evaluate(combos, study, N_p, b, c, k_eff=np.array([k]) if np.isfinite(k) else None)
+    return ver.build_plant(combos, study, N_p, b, c, ev, names=(f"candidate {int(row['candidate'])}",))
+
+
+def _bench_of(row, study, settings):
+    """Re-run the bench on one candidate; returns (metrics, extra)."""
+    from sizing.study import verify as ver
+    m, x = run_bench(chosen_plant(row, study), gains="rule", requirements=ver.bench_requirements(study),
+                     settings=settings)
+    return m[0], x[0]
+
+
+def _chosen(doc, df, summary, study, bench, settings):
+    best = summary.get("best")
+    label = "Chosen design"
+    if best is None and summary.get("best_unverified"):
+        best = summary["best_unverified"]
+        label = "Chosen design (not verified in closed loop)"
+    doc.heading(label)
+    if best is None:
+        doc.paragraph("No design passed the analytic stages.", "warning")
+        return None
+    rows = df[df["candidate"] == best["candidate"]]
+    row = rows.iloc[0]
+    doc.paragraph(f"Best by '{best.get('objective')}': candidate {best['candidate']} ({row['stage']}).")
+    bench_run = None
+    if bench and study is not None:
+        bench_run = _bench_of(row, study, settings)
+    add_sheet(doc, _row_sheet(row, study, bench_run[0] if bench_run else None), "Specification sheet")
+    masses = {c[5:-3].replace("_", " "): _num(row, c) for c in row.index
+              if c.startswith("mass_") and c.endswith("_kg") and c != "mass_kg" and _num(row, c) > 0}
+    if masses:
+        doc.figure(figures.bar_figure(list(masses), list(masses.values()), xlabel="mass [kg]",
+                                      title="Mass breakdown of the chosen design"),
+                   "mass-breakdown", "Mass of each part [kg] (sizing.components.mass roll-up)")
+    doc.heading("Motor envelope at the bus voltage", 3)
+    _envelope(doc, row, study)
+    if not bench:
+        doc.paragraph("Closed-loop figures not drawn (report written without the bench run).", "note")
+    elif study is None:
+        doc.paragraph("Closed-loop figures not drawn: the study file is needed to rebuild the design.", "warning")
+    else:
+        m, x = bench_run
+        doc.paragraph(f"Closed-loop figures: the virtual bench re-run on this design (controller by the rule, "
+                      f"{settings.label} numerical settings).", "note")
+        add_bench_figures(doc, m, x)
+    return row
+
+
+def build_study_report(out_dir, *, bench=True, quick=False):
+    """The study report as a :class:`~sizing.report.document.Document` (see the module docstring)."""
+    df, summary = load_results(out_dir)
+    study = load_study_of(summary, out_dir)
+    c = summary.get("counts", {})
+    doc = Document(f"Sizing study '{summary.get('study')}'",
+                   f"study file {summary.get('study_file')} (hash {summary.get('study_hash')}), objectives "
+                   f"{', '.join(summary.get('objectives', []))}; sizing {summary.get('tool_version')}; "
+                   f"{c.get('combinations', '?')} combinations, {c.get('feasible', '?')} feasible candidates.")
+    if summary.get("complete") is False:
+        doc.paragraph(f"INCOMPLETE: this study run did not finish (status {summary.get('status', 'incomplete')}"
+                      + (f"; {summary['note']}" if summary.get("note") else "") + "). The report shows what "
+                      "was written so far; rerun 'sizing run' with the same --out to resume.", "warning")
+    doc.paragraph("All values are computed by the tool from its models; published figures appear only in the "
+                  "power-to-weight comparison, in their own column with their source.", "note")
+    _requirements(doc, study, summary)
+    _design_space(doc, study, df)
+    _funnel(doc, df, summary)
+    designs = distinct_designs(df)
+    chosen = summary.get("best") or summary.get("best_unverified")
+    _fronts(doc, designs, None if chosen is None else chosen.get("candidate"))
+    if not designs.empty:
+        pool = designs[designs["stage"] == "feasible"]
+        pool = pool if len(pool) else designs
+        top = pool.sort_values("power_to_weight_W_per_kg", ascending=False).head(5)
+        basis = {"bench": "simulated peak output power (bench) / mass",
+                 "analytic": "analytic: drivetrain efficiency x peak motor power of the envelope (not "
+                             "simulated, an upper bound) / mass"}
+        computed = [(f"candidate {int(r['candidate'])} ({r['motor']}, {fmt(r['bus_voltage_V'])} V, "
+                     f"{r['arrangement']})", _num(r, "power_to_weight_W_per_kg"),
+                     basis.get(str(r.get("power_basis", "")), str(r.get("power_basis", ""))))
+                    for _, r in top.iterrows()]
+        add_power_to_weight(doc, computed)
+    _chosen(doc, df, summary, study, bench, BenchSettings.quick() if quick else BenchSettings())
+    timing = summary.get("timing_s", {})
+    doc.heading("Run")
+    doc.bullets([f"{k}: {fmt(v)} s" for k, v in timing.items()]
+                + [f"verification: {json.dumps(summary.get('verification', {}))}"])
+    return doc
+
+
+def write_study_report(out_dir, *, bench=True, quick=False):
+    """Write DIR/report.html (self-contained) and DIR/report.md (+ DIR/figures/) for a study's results.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        The folder ``sizing run STUDY --out DIR`` wrote.
+    bench : bool
+        Re-run the virtual bench on the chosen design for its frequency responses
+        and traces (the study keeps no traces).
+    quick : bool
+        Coarser bench settings (tests, previews).
+
+    Returns
+    -------
+    dict
+        ``{"html": Path, "markdown": Path}``.
+    """
+    from sizing.report.html import write_html
+    from sizing.report.markdown import write_markdown
+    doc = build_study_report(out_dir, bench=bench, quick=quick)
+    out = Path(out_dir)
+    return {"html": write_html(doc, out / "report.html"), "markdown": write_markdown(doc, out / "report.md")}

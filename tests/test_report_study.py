@@ -1,0 +1,182 @@
+"""The study report (`sizing report DIR`): funnel, Pareto fronts, power-to-weight beside the
+published actuators, the chosen design's sheet, envelope and bench figures.
+
+The study runs without its closed-loop verification (`study.verify=false`, seconds); the bench
+part of the report is exercised with a stand-in for the bench run (the real bench figures are
+tested through the UT-SEA reproduction, tests/test_reproduce.py).
+"""
+
+import json
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sizing import catalog
+from sizing.cli import main
+from sizing.report import check_html
+from sizing.report import study as srep
+from sizing.report.browser import browser_check, find_chromium
+from sizing.study import load_study, run_study
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDY = ROOT / "studies" / "small_example.toml"
+NS = "{http://www.w3.org/1999/xhtml}"
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "out"
+    run_study(STUDY, out_dir=out, overrides=["study.verify=false"])
+    return out
+
+
+@pytest.fixture(scope="module")
+def report(study_dir):
+    paths = srep.write_study_report(study_dir, bench=False)
+    return paths, paths["html"].read_text(encoding="utf-8")
+
+
+def _table_with_caption(root, caption):
+    for t in root.iter(f"{NS}table"):
+        cap = t.find(f"{NS}caption")
+        if cap is not None and cap.text and cap.text.startswith(caption):
+            return t
+    raise AssertionError(f"no table '{caption}'")
+
+
+def test_funnel_counts_follow_the_candidate_table(study_dir):
+    df = pd.read_parquet(study_dir / "candidates.parquet")
+    summary = json.loads((study_dir / "summary.json").read_text())
+    stages = srep.funnel_stages(df, summary["objectives"][0])
+    assert stages[0][1] == summary["counts"]["combinations"]
+    assert stages[1][2] == summary["counts"]["screened_out"]
+    for (_, left0, _, _), (_, left1, removed1, _) in zip(stages, stages[1:]):
+        assert left1 + removed1 == left0          # every candidate is accounted for
+    assert "ripple" in stages[1][3]                # the main screening reason is named
+
+
+def test_front_mask_keeps_only_non_dominated():
+    mass = np.array([1.0, 2.0, 1.5, 3.0])
+    torque = np.array([10.0, 20.0, 9.0, 20.0])
+    assert srep.front_mask(mass, torque, 1.0, -1.0).tolist() == [True, True, False, False]
+
+
+def test_report_sections_and_wellformed(report):
+    paths, text = report
+    assert check_html(text) == []
+    root = ET.fromstring(text)
+    h2 = [h.text for h in root.iter(f"{NS}h2")]
+    for section in ("Requirements", "Design space", "Funnel: what each stage removed, and why", "Pareto fronts",
+                    "Power-to-weight against published actuators"):
+        assert section in h2
+    assert any(t.startswith("Chosen design") for t in h2)
+    alts = [img.get("alt") for img in root.iter(f"{NS}img")]
+    assert any("funnel" in a.lower() or "stage" in a for a in alts)
+    assert any("continuous joint torque" in a for a in alts)
+    assert any("Motor envelope" in a for a in alts)
+    md = paths["markdown"].read_text(encoding="utf-8")
+    for name in re.findall(r"\]\((figures/[^)]+)\)", md):
+        assert (paths["markdown"].parent / name).stat().st_size > 1000
+
+
+def test_power_to_weight_table_keeps_published_apart_with_sources(report):
+    _, text = report
+    table = _table_with_caption(ET.fromstring(text), "Power-to-weight")
+    rows = [[(td.get("class") or "", "".join(td.itertext())) for td in tr.iter(f"{NS}td")]
+            for tr in table.iter(f"{NS}tr")][1:]
+    published = {r[0][1]: r for r in rows if r[2][1]}
+    computed = [r for r in rows if r[1][1]]
+    actuators = catalog.load_actuators()
+    ut = actuators[actuators["name"] == "UT-SEA"].iloc[0]
+    assert published["UT-SEA"][2] == ("published", "94") and published["UT-SEA"][4][1] == ut["source"]
+    assert computed and all(r[2][1] == "" and r[1][0] == "computed" for r in computed)
+    assert all(r[1][1] == "" for r in published.values())
+
+
+def test_specification_sheet_shows_the_chosen_row(study_dir, report):
+    _, text = report
+    summary = json.loads((study_dir / "summary.json").read_text())
+    best = summary.get("best") or summary["best_unverified"]
+    root = ET.fromstring(text)
+    cells = {tr[0].text: tr[1].text for tr in _table_with_caption(root, "mass").iter(f"{NS}tr") if len(tr) > 1}
+    assert float(cells["total (actuator)"]) == pytest.approx(best["mass_kg"], rel=5e-3)
+    parts = {tr[0].text: tr[1].text for tr in _table_with_caption(root, "parts").iter(f"{NS}tr") if len(tr) > 1}
+    assert parts["motor"] == best["motor"] and parts["arrangement"] == best["arrangement"]
+
+
+def test_chosen_plant_is_the_row_design(study_dir):
+    df = pd.read_parquet(study_dir / "candidates.parquet")
+    summary = json.loads((study_dir / "summary.json").read_text())
+    best = summary.get("best") or summary["best_unverified"]
+    row = df[df["candidate"] == best["candidate"]].iloc[0]
+    plant = srep.chosen_plant(row, load_study(STUDY, summary["overrides"]))
+    assert plant.n == 1
+    assert plant.mass[0] == pytest.approx(row["mass_kg"], rel=1e-6)
+    assert plant.N_p[0] == pytest.approx(row["belt_ratio"], rel=1e-6)
+    assert (plant.b[0], plant.c[0]) == pytest.approx((row["linkage_b_m"], row["linkage_c_m"]), rel=1e-9)
+    assert plant.V_bus[0] == row["bus_voltage_V"]
+
+
+def test_report_with_bench_draws_the_chosen_designs_responses(study_dir, tmp_path, monkeypatch):
+    """The bench part: whatever run_bench returns for the chosen plant is drawn."""
+    seen = {}
+    f = np.geomspace(1, 90, 12)
+    t = np.arange(200) * 1e-3
+
+    def fake_run_bench(plant, **kw):
+        seen["n"], seen["mass"] = plant.n, float(plant.mass[0])
+        m = dict.fromkeys(["pid_resonance_Hz", "pid_peak_dB", "full_bandwidth_Hz", "full_peak_dB",
+                           "lowfreq_error_reduction_pct", "sysid_m_k_kg", "sysid_b_eff_Ns_per_m",
+                           "swing_duration_s", "swing_peak_joint_speed_rad_s", "swing_peak_motor_speed_rpm",
+                           "lift_peak_output_power_W", "efficiency_forward", "efficiency_backward"], 1.0)
+        tr = {"theta": np.sin(t), "ref": np.sin(t), "omega_m": t, "i": t, "P_m": t, "P_out": t, "F_k": t}
+        x = {"T": 1e-3, "freqs": f, "H_pid": 1 / (1 + 1j * f / 20), "H_full": 1 / (1 + 1j * f / 40),
+             "H_o_full": 1 / (1 + 1j * f / 30), "fit_residual": 0.01, "traces_swing": tr, "traces_lift": tr,
+             "traces_efficiency": tr}
+        return [m], [x]
+    monkeypatch.setattr(srep, "run_bench", fake_run_bench)
+    monkeypatch.chdir(ROOT)            # the summary names the study file relative to the repository
+    for name in ("candidates.parquet", "summary.json", "study-id.json"):
+        if (study_dir / name).exists():
+            (tmp_path / name).write_bytes((study_dir / name).read_bytes())
+    paths = srep.write_study_report(tmp_path, bench=True, quick=True)
+    text = paths["html"].read_text(encoding="utf-8")
+    assert seen["n"] == 1
+    assert check_html(text) == []
+    alts = [img.get("alt") for img in ET.fromstring(text).iter(f"{NS}img")]
+    assert any(a.startswith("Simulated chirp response") for a in alts)
+    assert sum(a.startswith(("Fast swing", "High-power lift", "Efficiency test")) for a in alts) == 3
+
+
+def test_incomplete_run_is_flagged(study_dir, tmp_path):
+    summary = json.loads((study_dir / "summary.json").read_text())
+    summary.update(complete=False, status="incomplete", note="interrupted")
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    (tmp_path / "candidates.partial.parquet").write_bytes((study_dir / "candidates.parquet").read_bytes())
+    text = srep.write_study_report(tmp_path, bench=False)["html"].read_text(encoding="utf-8")
+    assert "INCOMPLETE: this study run did not finish" in text and check_html(text) == []
+
+
+def test_cli_report(study_dir, tmp_path, capsys):
+    for name in ("candidates.parquet", "summary.json"):
+        (tmp_path / name).write_bytes((study_dir / name).read_bytes())
+    assert main(["report", str(tmp_path), "--no-bench"]) == 0
+    assert (tmp_path / "report.html").is_file() and (tmp_path / "report.md").is_file()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    capsys.readouterr()
+    assert main(["report", str(empty)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "candidates.parquet" in err and "sizing run" in err
+
+
+@pytest.mark.skipif(find_chromium() is None, reason="headless Chromium not installed (apt-get install -y "
+                                                    "chromium chromium-driver); browser check skipped")
+def test_study_report_figures_load_in_chromium(report):
+    paths, _ = report
+    result = browser_check(paths["html"])
+    assert result["all_images_ok"] and len(result["images"]) >= 5, result["images"]
