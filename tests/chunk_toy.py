@@ -113,5 +113,23 @@ def main(argv=None):
     return 0
 
 
+def wait_for_parts(out, at_least, proc, timeout):
+    """Wait until the run in ``out`` has recorded ``at_least`` finished parts (tests' helper).
+
+    Fails if ``proc`` ends first or no progress is made within ``timeout`` [s].
+    """
+    from sizing.study import chunks
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        man = chunks.read_manifest(out)
+        if man and len(man["parts"]) >= at_least:
+            return
+        if proc.poll() is not None:
+            raise AssertionError(f"ended early: {proc.communicate()}")
+        time.sleep(0.05)
+    proc.kill()
+    raise AssertionError("no progress")
+
+
 if __name__ == "__main__":
     sys.exit(main())

@@ -310,16 +310,7 @@ def _start(out, workers, n=480, chunk=20, delay=0.15):
 
 
 def _wait_parts(out, at_least, proc, timeout=25):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        man = chunks.read_manifest(out)
-        if man and len(man["parts"]) >= at_least:
-            return
-        if proc.poll() is not None:
-            raise AssertionError(f"ended early: {proc.communicate()}")
-        time.sleep(0.05)
-    proc.kill()
-    raise AssertionError("no progress")
+    chunk_toy.wait_for_parts(out, at_least, proc, timeout)
 
 
 @pytest.fixture(scope="module")

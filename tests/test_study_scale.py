@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+import chunk_toy
 import pytest
 
 from sizing.cli import main
@@ -182,16 +184,7 @@ def test_numerical_faults_are_rows_with_reasons_and_the_study_goes_on(monkeypatc
 
 
 def _wait_parts(out, at_least, proc, timeout=40):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        man = chunks.read_manifest(out)
-        if man and len(man["parts"]) >= at_least:
-            return
-        if proc.poll() is not None:
-            raise AssertionError(f"ended early: {proc.communicate()}")
-        time.sleep(0.05)
-    proc.kill()
-    raise AssertionError("no progress")
+    chunk_toy.wait_for_parts(out, at_least, proc, timeout)
 
 
 @pytest.fixture(scope="module")
