@@ -334,7 +334,7 @@ class PlantParams:
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name == "motor":
-                out[f.name] = _take_dataclass(v, index)
+                out[f.name] = take_fields(v, index)
             elif f.name == "names":
                 out[f.name] = tuple(v[i] for i in index) if v else ()
             else:
@@ -361,7 +361,8 @@ class PlantParams:
         return replace(self, J_arm=self.J_arm + m * r**2, mgl=self.mgl + m * G * r)
 
 
-def _take_dataclass(obj, index):
+def take_fields(obj, index):
+    """A dataclass whose array fields are indexed by ``index`` (scalars and strings are kept)."""
     values = {}
     for f in fields(obj):
         v = getattr(obj, f.name)

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from sizing.catalog import motors_to_params
+from sizing.design import take_fields
 from sizing.components import pwm
 from sizing.components.ballscrew import BallScrewParams
 from sizing.components.drive import DriveParams
@@ -114,14 +115,6 @@ class Combinations:
         """The label of ``axis`` for every combination (array of shape (n,))."""
         return np.asarray(self.labels[axis], dtype=object)[self.index[axis]]
 
-
-def take_fields(obj, idx):
-    """A dataclass whose array fields are indexed by ``idx`` (scalars and strings are kept)."""
-    values = {}
-    for f in fields(obj):
-        v = getattr(obj, f.name)
-        values[f.name] = np.asarray(v)[idx] if np.ndim(v) else v
-    return type(obj)(**values)
 
 
 def _col(df, name, default=np.nan):
