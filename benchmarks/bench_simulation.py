@@ -8,13 +8,18 @@ locked-output force response (full controller) and the free-arm swing
 (position controller), and for the same experiments done per candidate with
 ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-6, one call per control period:
 what an engineer would write), measured on a few candidates and extrapolated.
+The batch stepper runs on each plant backend asked for (``numba``: the compiled
+kernels of sizing.bench.kernels, the default; ``numpy``: the NumPy plant), best
+of ``--repeat`` runs.
 
 Run:  .venv/bin/python benchmarks/bench_simulation.py [--steps 300] [--batches 1,100,1000,10000]
+      [--backends numba,numpy] [--repeat 3]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -22,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from sizing.bench import experiments as ex
+from sizing.bench import kernels
 from sizing.bench.control import design_controller
 from sizing.bench.reference import SolveIvpIntegrator
 from sizing.bench.simulate import simulate
@@ -59,31 +65,44 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--batches", default="1,100,1000,10000")
     ap.add_argument("--ivp-candidates", type=int, default=3)
+    ap.add_argument("--backends", default="numba,numpy")
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     batches = [int(b) for b in args.batches.split(",")]
+    backends = args.backends.split(",")
+    if kernels.numba is not None:
+        print(f"numba {kernels.numba.__version__}, {kernels.numba.get_num_threads()} threads; "
+              f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.2f} at the start")
     rows = []
     for kind in ("force-response", "swing"):
         # per-candidate solve_ivp loop, measured on a few candidates
         p = perturbed_batch(args.ivp_candidates, seed=1)
         c = design_controller(p)
+        run(p.take([0]), c.take([0]), kind, 2, integrator=SolveIvpIntegrator("RK45", rtol=1e-6))  # warm-up
         t0 = time.perf_counter()
         for j in range(p.n):
             run(p.take([j]), c.take([j]), kind, args.steps, integrator=SolveIvpIntegrator("RK45", rtol=1e-6))
         ivp_rate = p.n * args.steps / (time.perf_counter() - t0)
         rows.append((kind, "solve_ivp loop", p.n, ivp_rate, 1.0))
-        for n in batches:
-            p = perturbed_batch(n)
-            c = design_controller(p)
-            run(p.take(np.arange(min(n, 10))), c.take(np.arange(min(n, 10))), kind, 5)  # warm-up
-            t0 = time.perf_counter()
-            r = run(p, c, kind, args.steps)
-            dt = time.perf_counter() - t0
-            rate = n * args.steps / dt
-            rows.append((kind, "batch RK4 x4", n, rate, rate / ivp_rate))
-            assert r.ok.mean() > 0.9
-    print(f"{'experiment':<16} {'method':<16} {'batch':>7} {'cand-steps/s':>14} {'vs solve_ivp':>13}")
+        for backend in backends:
+            os.environ[kernels.BACKEND_ENV] = backend
+            for n in batches:
+                p = perturbed_batch(n)
+                c = design_controller(p)
+                run(p, c, kind, 5)  # warm-up (and numba compilation or cache load)
+                best = np.inf
+                for _ in range(args.repeat):
+                    t0 = time.perf_counter()
+                    r = run(p, c, kind, args.steps)
+                    best = min(best, time.perf_counter() - t0)
+                    assert r.ok.mean() > 0.9
+                rate = n * args.steps / best
+                rows.append((kind, f"batch RK4x4 {backend}", n, rate, rate / ivp_rate))
+        os.environ.pop(kernels.BACKEND_ENV, None)
+    print(f"{'experiment':<16} {'method':<18} {'batch':>7} {'cand-steps/s':>14} {'vs solve_ivp':>13}")
     for kind, method, n, rate, speed in rows:
-        print(f"{kind:<16} {method:<16} {n:>7d} {rate:>14.3g} {speed:>12.0f}x")
+        print(f"{kind:<16} {method:<18} {n:>7d} {rate:>14.3g} {speed:>12.0f}x")
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
     return rows
 
 

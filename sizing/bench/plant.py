@@ -39,6 +39,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sizing.bench import kernels
+
 
 #: Smallest backward efficiency used in 1/eta_b (a self-locking screw is capped) [-].
 ETA_B_MIN = 0.05
@@ -83,6 +85,14 @@ class PlantModel:
         self.cos_phi = np.cos(p.phi)
         self.sin_phi = np.sin(p.phi)
         self.neg_xp = -p.x_pre
+        self._packed = None
+
+    @property
+    def packed(self):
+        """The constants packed for the compiled kernels (:func:`sizing.bench.kernels.pack`)."""
+        if self._packed is None:
+            self._packed = kernels.pack(self)
+        return self._packed
 
     # -- pieces ---------------------------------------------------------------
     def current(self, i_cmd, omega_m):
@@ -176,7 +186,7 @@ class PlantModel:
         out[3] = (self.M11 * R2 - M12 * R1) * inv_det
         return out
 
-    def outputs(self, y, i_cmd, locked):
+    def outputs(self, y, i_cmd, locked, backend=None):
         """Signals at one instant, for metrics (dict of arrays (n,)).
 
         Keys: ``omega_m`` motor speed [rad/s], ``i`` current [A], ``v_use``
@@ -184,7 +194,10 @@ class PlantModel:
         ``F_s`` spring force [N], ``F_o`` force on the pushrod [N], ``tau_j``
         joint torque ``L F_o`` [N·m], ``P_out`` arm power ``tau_j theta'`` [W],
         ``P_m`` motor mechanical power ``k_t i omega_m`` [W], ``L`` moment arm [m].
+        ``backend`` as :func:`rk4_period` (the compiled :func:`sizing.bench.kernels.signals`).
         """
+        if (backend or kernels.backend()) == "numba":
+            return kernels.signals(self, y, i_cmd, locked)
         p = self.p
         d = np.zeros_like(y)
         if locked:
@@ -204,10 +217,10 @@ class PlantModel:
         tau_j = L * F_o
         return {"omega_m": omega, "i": i, "v_use": np.abs(p.R * i + p.k_t * omega) / self.mV,
                 "F_s": self.spring_force(y[0]), "F_o": F_o, "tau_j": tau_j, "P_out": tau_j * y[3],
-                "P_m": p.k_t * i * omega, "L": L, "accel": d}
+                "P_m": p.k_t * i * omega, "L": L}
 
 
-def rk4_period(model, y, i_cmd, T, substeps, locked, alive, work=None):
+def rk4_period(model, y, i_cmd, T, substeps, locked, alive, work=None, backend=None):
     """Advance the batch by one control period with ``substeps`` RK4 steps (in place).
 
     Parameters
@@ -226,8 +239,13 @@ def rk4_period(model, y, i_cmd, T, substeps, locked, alive, work=None):
     alive : ndarray, shape (n,), float
         1 for running candidates, 0 for frozen ones (their state does not move).
     work : list of 5 arrays like ``y``, optional
-        Scratch space.
+        Scratch space (NumPy backend).
+    backend : ``"numba"``, ``"numpy"`` or None
+        None: :func:`sizing.bench.kernels.backend` (the compiled kernels where numba is
+        installed). Both integrate the same model with the same scheme.
     """
+    if (backend or kernels.backend()) == "numba":
+        return kernels.rk4_period(model, y, i_cmd, T, substeps, locked, alive)
     rhs = model.rhs_locked if locked else model.rhs_free
     if work is None:
         work = [np.empty_like(y) for _ in range(5)]

@@ -296,8 +296,11 @@ def part_path(out_dir, index: int) -> Path:
 _WORKER: dict = {}
 
 
-def _init_worker(fn, context, parent_pid):
+def _init_worker(fn, context, parent_pid, threads):
     _WORKER["fn"], _WORKER["context"] = fn, context
+    # the workers share the cores: the compiled bench kernels use this worker's share only
+    from sizing.bench import kernels
+    kernels.set_threads(threads)
     # Ctrl-C goes to the whole process group: let the parent alone decide what to do
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # A worker whose parent died (SIGKILL) exits instead of waiting forever. The pid is
@@ -606,7 +609,8 @@ def _run_pool(fn, plan, todo, context, workers, record, max_in_flight, mp_contex
     workers = min(int(workers), len(todo))
     limit = max_in_flight or 2 * workers
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(mp_context),
-                             initializer=_init_worker, initargs=(fn, context, os.getpid()))
+                             initializer=_init_worker,
+                             initargs=(fn, context, os.getpid(), max(1, (os.cpu_count() or 1) // workers)))
     pending, running = deque(todo), {}
     clean = False
     try:

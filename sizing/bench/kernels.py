@@ -1,0 +1,306 @@
+"""Compiled RK4 control period of the bench plant (numba): the hot loop of every simulation.
+
+The same model as :class:`sizing.bench.plant.PlantModel` (the readable NumPy
+version, which stays the reference for ``solve_ivp`` and for the signals at the
+samples), integrated with the same classical RK4 sub-steps, but fused: one
+compiled loop per RK4 stage over the candidates, every intermediate in
+registers, blocks of candidates spread over the CPU cores (``prange``; serial in
+threads other than the main one, e.g. dask workers, and where one thread is
+allowed). Candidates are independent, so the result does not depend on the
+thread count.
+
+Two exact rewrites save most of the transcendental calls (the plant is
+otherwise cheap):
+
+- the linkage needs only ``cos theta`` and ``sin theta``: they are computed once
+  per period and carried through the sub-steps by the angle-addition formulas,
+  with ``cos d`` and ``sin d`` of the small increment ``d`` from their Taylor
+  series (truncation below 1e-17 for ``|d| <= 0.05`` rad; larger increments call
+  ``cos``/``sin``);
+- ``tanh z = sgn(z) (1 - e) / (1 + e)`` with ``e = exp(-2|z|)`` (one ``exp``, about half
+  the cost of ``tanh`` or ``expm1``; absolute error ~1e-16, which is what the blend needs).
+
+Compiled with ``error_model="numpy"``: a division by zero gives inf/nan as in
+NumPy (the candidate is then flagged by the stepper) instead of raising, which
+also lets the compiler drop a branch per division.
+
+tests/test_bench_kernels.py checks the backends agree to rounding (states after
+40 periods with saturating currents within 1e-11 of their scale, signals 1e-12,
+whole closed-loop runs 1e-8) and that the thread count does not change a bit.
+
+Backend choice: :func:`backend`; ``SIZING_BACKEND=numpy`` selects the NumPy code
+(for debugging, or where numba cannot be installed).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+
+import numpy as np
+
+from sizing.errors import InputError
+
+try:  # numba is a core dependency; the NumPy path stays usable without it
+    import numba
+    from numba import njit, prange
+except ImportError:  # pragma: no cover - exercised only where numba is missing
+    numba = None
+
+#: Environment variable selecting the plant backend: ``numba`` (default when installed) or ``numpy``.
+BACKEND_ENV = "SIZING_BACKEND"
+
+#: Rows of the packed constant array (:func:`pack`), in order.
+CONSTANTS = ("N_bs", "b_b", "m_s", "J_arm", "m_os", "b_k", "B_a", "mgl", "cos_phi", "sin_phi", "bc", "b2c2",
+             "two_bc", "M11", "inv_M11", "b_lock", "kR", "aR", "I_max", "inv_eps", "k_t", "tau_c", "b_v",
+             "Ne0", "Ne1", "k_s", "x_pre", "R", "mV")
+(N_BS, B_B, M_S, J_ARM, M_OS, B_K, B_A, MGL, COS_PHI, SIN_PHI, BC, B2C2, TWO_BC, M11, INV_M11, B_LOCK,
+ KR, AR, I_MAX, INV_EPS, K_T, TAU_C, B_V, NE0, NE1, K_S, X_PRE, R_W, M_V) = range(len(CONSTANTS))
+
+#: Rows of the array written by :func:`signals`, in order (PlantModel.outputs keys).
+SIGNALS = ("omega_m", "i", "v_use", "F_s", "F_o", "tau_j", "P_out", "P_m", "L")
+
+#: Candidates per parallel work item (a block's scratch stays in the core's cache).
+BLOCK = 512
+
+#: Smallest batch spread over threads: below it the serial kernel is as fast, and it never
+#: waits for a second core the machine may be slow to give.
+PARALLEL_MIN = 4 * BLOCK
+
+#: Increments above this use cos/sin instead of the Taylor series [rad].
+SMALL_ANGLE = 0.05
+
+
+def backend() -> str:
+    """The plant backend in use: ``"numba"`` or ``"numpy"``.
+
+    ``$SIZING_BACKEND`` chooses; the default is numba where it is installed.
+    """
+    want = os.environ.get(BACKEND_ENV, "").strip().lower()
+    if want not in ("", "numba", "numpy"):
+        raise InputError("expected 'numba' or 'numpy'", file="environment", key=BACKEND_ENV, value=want)
+    if want == "numba" and numba is None:
+        raise InputError("numba is not installed (pip install numba)", file="environment", key=BACKEND_ENV,
+                         value=want)
+    return "numpy" if want == "numpy" or numba is None else "numba"
+
+
+def set_threads(n: int) -> None:
+    """Use at most ``n`` threads in the compiled kernels of this process (process-pool workers)."""
+    if numba is not None:
+        numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+
+
+def pack(model) -> np.ndarray:
+    """Constants of a :class:`~sizing.bench.plant.PlantModel` as one array (len(CONSTANTS), n)."""
+    n = model.p.n
+    rows = [np.broadcast_to(np.asarray(getattr(model, k) if hasattr(model, k) else getattr(model.p, k),
+                                       dtype=float), (n,)) for k in CONSTANTS]
+    return np.ascontiguousarray(np.stack(rows))
+
+
+def _parallel(n) -> bool:
+    """Spread a batch of n over threads: at least PARALLEL_MIN, more than one thread allowed,
+    and the main thread (numba's fallback thread pool must not be entered concurrently)."""
+    return (n >= PARALLEL_MIN and numba.get_num_threads() > 1
+            and threading.current_thread() is threading.main_thread())
+
+
+def signals(model, y, i_cmd, locked):
+    """Signals at one instant, as :meth:`sizing.bench.plant.PlantModel.outputs` (dict of arrays (n,))."""
+    n = y.shape[1]
+    out = np.empty((len(SIGNALS), n))
+    run = _signals_parallel if _parallel(n) else _signals_serial
+    run(np.ascontiguousarray(y), np.ascontiguousarray(i_cmd, dtype=float), model.packed, bool(locked), out)
+    return dict(zip(SIGNALS, out))
+
+
+def rk4_period(model, y, i_cmd, T, substeps, locked, alive):
+    """Advance ``y`` (4, n) in place by one period with the compiled kernels (see module docstring)."""
+    run = _rk4_parallel if _parallel(y.shape[1]) else _rk4_serial
+    run(y, np.ascontiguousarray(i_cmd, dtype=float), np.ascontiguousarray(alive, dtype=float),
+        T / substeps, int(substeps), model.packed, bool(locked))
+    return y
+
+
+if numba is not None:
+    @njit(cache=True, error_model="numpy")
+    def _smooth_sign(z):
+        """tanh(z) through one exp (exact rewrite; absolute error ~1e-16)."""
+        e = math.exp(-2.0 * abs(z))
+        return math.copysign((1.0 - e) / (1.0 + e), z)
+
+    @njit(cache=True, error_model="numpy")
+    def _rotate(c, s, d):
+        """(cos, sin) of theta + d from those of theta."""
+        if abs(d) <= SMALL_ANGLE:
+            d2 = d * d
+            cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))))
+            sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0)))))
+        else:
+            cd = math.cos(d)
+            sd = math.sin(d)
+        return c * cd - s * sd, s * cd + c * sd
+
+    @njit(cache=True, error_model="numpy")
+    def _current(C, j, i_cmd, omega):
+        """Current [A]: command clipped to the bus-voltage window, then to the drive (PlantModel.current)."""
+        t = C[KR, j] * omega
+        i = max(i_cmd, -C[AR, j] - t)
+        i = min(i, C[AR, j] - t)
+        i = max(i, -C[I_MAX, j])
+        return min(i, C[I_MAX, j])
+
+    @njit(cache=True, error_model="numpy")
+    def _transmission(C, j, i, omega):
+        """N_bs tau_net e [N] (PlantModel.transmission_force)."""
+        th = _smooth_sign(omega * C[INV_EPS, j])
+        tau = C[K_T, j] * i - C[TAU_C, j] * th - C[B_V, j] * omega
+        return C[NE0, j] * tau + C[NE1, j] * abs(tau) * th
+
+    @njit(cache=True, error_model="numpy")
+    def _arm(C, j, ct, st):
+        """Moment arm L [m] and dL/dtheta [m/rad] from cos/sin theta (PlantModel.arm)."""
+        bc = C[BC, j]
+        r = math.sqrt(C[B2C2, j] - C[TWO_BC, j] * ct)
+        L = bc * st / r
+        return L, (bc * ct - L * L) / r
+
+    @njit(cache=True, error_model="numpy")
+    def _spring_force(C, j, x):
+        xp = C[X_PRE, j]
+        return C[K_S, j] * (x + min(max(x, -xp), xp))
+
+    @njit(cache=True, error_model="numpy")
+    def _free_accel(C, j, x, xd, ct, st, thd, i_cmd):
+        """(x'', theta'') of the free arm (PlantModel.rhs_free) at cos/sin of theta."""
+        L, dL = _arm(C, j, ct, st)
+        sd = L * thd + xd
+        omega = C[N_BS, j] * sd
+        Ft = _transmission(C, j, _current(C, j, i_cmd, omega), omega) - C[B_B, j] * sd
+        thd2 = thd * thd
+        m_s, m_os, M11_ = C[M_S, j], C[M_OS, j], C[M11, j]
+        M12 = m_s * L
+        M22 = C[J_ARM, j] + m_os * L * L
+        R1 = Ft - _spring_force(C, j, x) - C[B_K, j] * xd - m_s * dL * thd2
+        grav = -C[MGL, j] * (ct * C[COS_PHI, j] - st * C[SIN_PHI, j])
+        R2 = L * Ft - C[B_A, j] * thd + grav - m_os * L * dL * thd2
+        inv_det = 1.0 / (M11_ * M22 - M12 * M12)
+        return (M22 * R1 - M12 * R2) * inv_det, (M11_ * R2 - M12 * R1) * inv_det
+
+    @njit(cache=True, error_model="numpy")
+    def _locked_accel(C, j, x, xd, i_cmd):
+        """x'' with the output locked (PlantModel.rhs_locked)."""
+        omega = C[N_BS, j] * xd
+        F = _transmission(C, j, _current(C, j, i_cmd, omega), omega)
+        return (F - _spring_force(C, j, x) - C[B_LOCK, j] * xd) * C[INV_M11, j]
+
+    @njit(cache=True, error_model="numpy")
+    def _rk4_block(y, i_cmd, alive, h, substeps, C, locked, j0, m):
+        """``substeps`` RK4 steps of candidates j0 .. j0+m-1 (in place).
+
+        Per candidate the block keeps the stage state (x, x', theta offset, theta') and
+        the weighted sum of the stage derivatives; ``cos``/``sin`` of theta at the sub-step
+        start are carried by :func:`_rotate`. Locked output: theta rows do not move.
+        """
+        c0 = np.zeros(m)
+        s0 = np.zeros(m)
+        sx = np.empty((4, m))
+        acc = np.empty((4, m))
+        if not locked:
+            for q in range(m):
+                c0[q] = math.cos(y[2, j0 + q])
+                s0[q] = math.sin(y[2, j0 + q])
+        for _ in range(substeps):
+            for stage in range(4):
+                w = 2.0 if stage == 1 or stage == 2 else 1.0
+                a = 0.5 * h if stage < 2 else h
+                for q in range(m):
+                    j = j0 + q
+                    if alive[j] == 0.0:
+                        continue
+                    if stage == 0:
+                        x, xd, dth, thd = y[0, j], y[1, j], 0.0, y[3, j]
+                    else:
+                        x, xd, dth, thd = sx[0, q], sx[1, q], sx[2, q], sx[3, q]
+                    if locked:
+                        xdd, thdd = _locked_accel(C, j, x, xd, i_cmd[j]), 0.0
+                    else:
+                        ct, st = _rotate(c0[q], s0[q], dth) if stage > 0 else (c0[q], s0[q])
+                        xdd, thdd = _free_accel(C, j, x, xd, ct, st, thd, i_cmd[j])
+                    if stage == 0:
+                        acc[0, q], acc[1, q], acc[2, q], acc[3, q] = xd, xdd, thd, thdd
+                    else:
+                        acc[0, q] += w * xd
+                        acc[1, q] += w * xdd
+                        acc[2, q] += w * thd
+                        acc[3, q] += w * thdd
+                    if stage < 3:  # next stage state y + a k (theta as its offset a theta')
+                        sx[0, q] = y[0, j] + a * xd
+                        sx[1, q] = y[1, j] + a * xdd
+                        sx[2, q] = a * thd
+                        sx[3, q] = y[3, j] + a * thdd
+            f = h / 6.0
+            for q in range(m):
+                j = j0 + q
+                if alive[j] == 0.0:
+                    continue
+                y[0, j] += f * acc[0, q]
+                y[1, j] += f * acc[1, q]
+                if not locked:
+                    d = f * acc[2, q]
+                    c0[q], s0[q] = _rotate(c0[q], s0[q], d)
+                    y[2, j] += d
+                    y[3, j] += f * acc[3, q]
+
+    @njit(cache=True, error_model="numpy")
+    def _signals_block(y, i_cmd, C, locked, out, j0, m):
+        """PlantModel.outputs for candidates j0 .. j0+m-1, rows in SIGNALS order."""
+        for j in range(j0, j0 + m):
+            x, xd, th, thd = y[0, j], y[1, j], y[2, j], y[3, j]
+            if locked:
+                L, thd, sd = 0.0, 0.0, xd
+                sdd = _locked_accel(C, j, x, xd, i_cmd[j])
+            else:
+                ct, st = math.cos(th), math.sin(th)
+                L, dL = _arm(C, j, ct, st)
+                xdd, thdd = _free_accel(C, j, x, xd, ct, st, thd, i_cmd[j])
+                sd = L * thd + xd
+                sdd = L * thdd + dL * thd * thd + xdd
+            omega = C[N_BS, j] * sd
+            i = _current(C, j, i_cmd[j], omega)
+            F_o = _transmission(C, j, i, omega) - C[B_B, j] * sd - C[M_S, j] * sdd
+            out[0, j] = omega
+            out[1, j] = i
+            out[2, j] = abs(C[R_W, j] * i + C[K_T, j] * omega) / C[M_V, j]
+            out[3, j] = _spring_force(C, j, x)
+            out[4, j] = F_o
+            out[5, j] = L * F_o
+            out[6, j] = L * F_o * thd
+            out[7, j] = C[K_T, j] * i * omega
+            out[8, j] = L
+
+    @njit(cache=True, error_model="numpy")
+    def _rk4_serial(y, i_cmd, alive, h, substeps, C, locked):
+        n = y.shape[1]
+        for b in range((n + BLOCK - 1) // BLOCK):
+            _rk4_block(y, i_cmd, alive, h, substeps, C, locked, b * BLOCK, min(BLOCK, n - b * BLOCK))
+
+    @njit(cache=True, parallel=True, error_model="numpy")
+    def _rk4_parallel(y, i_cmd, alive, h, substeps, C, locked):
+        n = y.shape[1]
+        for b in prange((n + BLOCK - 1) // BLOCK):
+            _rk4_block(y, i_cmd, alive, h, substeps, C, locked, b * BLOCK, min(BLOCK, n - b * BLOCK))
+
+    @njit(cache=True, error_model="numpy")
+    def _signals_serial(y, i_cmd, C, locked, out):
+        n = y.shape[1]
+        for b in range((n + BLOCK - 1) // BLOCK):
+            _signals_block(y, i_cmd, C, locked, out, b * BLOCK, min(BLOCK, n - b * BLOCK))
+
+    @njit(cache=True, parallel=True, error_model="numpy")
+    def _signals_parallel(y, i_cmd, C, locked, out):
+        n = y.shape[1]
+        for b in prange((n + BLOCK - 1) // BLOCK):
+            _signals_block(y, i_cmd, C, locked, out, b * BLOCK, min(BLOCK, n - b * BLOCK))

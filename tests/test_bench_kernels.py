@@ -1,0 +1,181 @@
+"""Compiled plant kernels (sizing.bench.kernels) against the NumPy plant they replace."""
+
+import math
+import threading
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sizing.bench import experiments as ex
+from sizing.bench import kernels
+from sizing.bench.control import design_controller
+from sizing.bench.plant import PlantModel, rk4_period
+from sizing.bench.simulate import simulate
+from sizing.design import load_design, plant_parameters
+from sizing.errors import InputError
+
+pytestmark = pytest.mark.skipif(kernels.numba is None, reason="numba not installed")
+
+UT_SEA = Path(__file__).parents[1] / "studies" / "ut_sea.toml"
+
+
+@pytest.fixture(scope="module")
+def batch():
+    """1500 UT-SEA-like candidates (three blocks), parameters spread +-30 %, some FSEA."""
+    base = plant_parameters(load_design(UT_SEA))
+    n = 1500
+    p = base.take(np.zeros(n, dtype=int))
+    rng = np.random.default_rng(7)
+
+    def f():
+        return rng.uniform(0.7, 1.3, n)
+    ks = p.k_s * f()
+    fsea = rng.random(n) < 0.3
+    return replace(p, k_s=ks, k=2 * ks, m_x=np.where(fsea, 0.0, p.m_x * f()), m_s=p.m_s * f(),
+                   b_k=p.b_k * f(), J_arm=p.J_arm * f(), mgl=p.mgl * f(), eta_b=p.eta_b * rng.uniform(0.5, 1.0, n),
+                   rfsea=np.where(fsea, 0.0, p.rfsea))
+
+
+def _random_state(p, rng):
+    y = np.zeros((4, p.n))
+    y[0] = rng.uniform(-1.5, 1.5, p.n) * p.x_pre  # inside and outside the preload
+    y[1] = rng.uniform(-0.05, 0.05, p.n)
+    y[2] = p.theta_c + rng.uniform(-0.6, 0.6, p.n)
+    y[3] = rng.uniform(-10.0, 10.0, p.n)
+    return y
+
+
+def _rel_err(a, b):
+    scale = np.abs(a).max(axis=1, keepdims=True) + 1e-300
+    return float((np.abs(a - b) / scale).max())
+
+
+@pytest.mark.parametrize("locked", [False, True])
+def test_rk4_kernel_matches_numpy(batch, locked):
+    # 40 periods with currents that saturate (drive limit and voltage window) and reverse
+    rng = np.random.default_rng(1)
+    m = PlantModel(batch)
+    y0 = _random_state(batch, rng)
+    ya, yb = y0.copy(), y0.copy()
+    alive = np.ones(batch.n)
+    inside = np.ones(batch.n, dtype=bool)
+    for k in range(40):
+        i_cmd = rng.uniform(-45.0, 45.0, batch.n) * (1 if k % 10 < 5 else 0.1)
+        rk4_period(m, ya, i_cmd, 1e-3, 4, locked, alive, backend="numpy")
+        rk4_period(m, yb, i_cmd, 1e-3, 4, locked, alive, backend="numba")
+        inside &= (ya[2] > 0) & (ya[2] < np.pi)
+    assert np.isfinite(yb).all()
+    # outside (0, pi) the linkage folds and simulate stops the run; there the NumPy code's
+    # sin = +sqrt(1 - cos^2) and the kernel's carried sin differ in sign, so compare inside
+    assert inside.mean() > 0.9
+    assert _rel_err(ya[:, inside], yb[:, inside]) < 1e-11
+    if locked:
+        np.testing.assert_array_equal(yb[2:], y0[2:])
+
+
+def test_frozen_candidates_do_not_move(batch):
+    rng = np.random.default_rng(2)
+    m = PlantModel(batch)
+    y = _random_state(batch, rng)
+    y0 = y.copy()
+    alive = (rng.random(batch.n) < 0.5).astype(float)
+    rk4_period(m, y, np.full(batch.n, 5.0), 1e-3, 4, False, alive, backend="numba")
+    np.testing.assert_array_equal(y[:, alive == 0], y0[:, alive == 0])
+    assert (y[:, alive == 1] != y0[:, alive == 1]).any(axis=0).all()
+
+
+def test_kernel_result_does_not_depend_on_threads(batch):
+    import numba
+    rng = np.random.default_rng(3)
+    m = PlantModel(batch)
+    y0 = _random_state(batch, rng)
+    i_cmd = rng.uniform(-20, 20, batch.n)
+    alive = np.ones(batch.n)
+    runs = {}
+    before = numba.get_num_threads()
+    try:
+        for threads in sorted({1, before}):
+            numba.set_num_threads(threads)
+            y = y0.copy()
+            rk4_period(m, y, i_cmd, 1e-3, 4, False, alive, backend="numba")
+            runs[threads] = y
+    finally:
+        numba.set_num_threads(before)
+    y_thread = y0.copy()  # from a thread other than the main one: the serial kernel
+    t = threading.Thread(target=rk4_period, args=(m, y_thread, i_cmd, 1e-3, 4, False, alive, None, "numba"))
+    t.start()
+    t.join()
+    for y in list(runs.values()) + [y_thread]:
+        np.testing.assert_array_equal(y, runs[1])
+
+
+@pytest.mark.parametrize("locked", [False, True])
+def test_signals_kernel_matches_numpy(batch, locked):
+    rng = np.random.default_rng(4)
+    m = PlantModel(batch)
+    y = _random_state(batch, rng)
+    i_cmd = rng.uniform(-45.0, 45.0, batch.n)
+    a = m.outputs(y, i_cmd, locked, backend="numpy")
+    b = m.outputs(y, i_cmd, locked, backend="numba")
+    assert set(a) == set(b) == set(kernels.SIGNALS)
+    for key in a:
+        np.testing.assert_allclose(b[key], a[key], rtol=1e-12, atol=1e-12 * np.abs(a[key]).max(), err_msg=key)
+
+
+def test_rotate_is_angle_addition():
+    # the Taylor branch (|d| <= 0.05) and the cos/sin branch, against cos/sin of the sum
+    for theta in (0.3, 1.2, 2.8):
+        for d in (0.0, 1e-9, -3e-4, 0.01, 0.05, -0.0500001, 0.3, -1.7):
+            c, s = kernels._rotate(math.cos(theta), math.sin(theta), d)
+            assert c == pytest.approx(math.cos(theta + d), abs=3e-16)
+            assert s == pytest.approx(math.sin(theta + d), abs=3e-16)
+
+
+def test_smooth_sign_is_tanh():
+    z = np.concatenate([-np.logspace(-12, 3, 300), [0.0], np.logspace(-12, 3, 300)])
+    got = np.array([kernels._smooth_sign(v) for v in z])
+    np.testing.assert_allclose(got, np.tanh(z), rtol=0, atol=3e-16)  # absolute: what the blend needs
+    assert np.array_equal(np.sign(got), np.sign(z))
+
+
+@pytest.mark.parametrize("kind", ["swing", "force-response"])
+def test_simulation_is_the_same_on_both_backends(batch, kind, monkeypatch):
+    # whole closed-loop runs (controller, sensors, metrics) agree to rounding; sensors
+    # unquantised so that a rounding difference cannot flip a count
+    p = batch.take(np.arange(0, batch.n, 100))
+    p = replace(p, x_count=p.x_count * 1e-9, theta_count=p.theta_count * 1e-9)
+    c = design_controller(p)
+    steps = 250
+    results = {}
+    for name in ("numpy", "numba"):
+        monkeypatch.setenv(kernels.BACKEND_ENV, name)
+        if kind == "swing":
+            theta_a = p.theta_c - 0.5 * ex.SWING_ANGLE
+            ref = ex.swing_reference(theta_a, ex.SWING_ANGLE, np.full(p.n, 0.2), 1e-3)
+            results[name] = simulate(p, c, ref, steps, locked=False, controller="position", theta0=theta_a)
+        else:
+            ref, _, _ = ex.chirp_reference(p, duration=steps * 1e-3)
+            results[name] = simulate(p, c, ref, steps, locked=True, controller="full")
+    a, b = results["numpy"], results["numba"]
+    np.testing.assert_array_equal(a.ok, b.ok)
+    assert a.ok.all()
+    for key, v in a.metrics.items():
+        w = b.metrics[key]
+        finite = np.isfinite(v)
+        np.testing.assert_array_equal(finite, np.isfinite(w), err_msg=key)
+        if key.startswith("t_first_"):  # a first crossing may move by one sample at most
+            assert np.abs(v[finite] - w[finite]).max(initial=0) <= 1e-3 + 1e-12, key
+        else:
+            np.testing.assert_allclose(w[finite], v[finite], rtol=1e-8, atol=1e-9 * np.abs(v).max(), err_msg=key)
+
+
+def test_backend_environment_variable(monkeypatch):
+    monkeypatch.setenv(kernels.BACKEND_ENV, "numpy")
+    assert kernels.backend() == "numpy"
+    monkeypatch.setenv(kernels.BACKEND_ENV, "")
+    assert kernels.backend() == "numba"
+    monkeypatch.setenv(kernels.BACKEND_ENV, "cuda")
+    with pytest.raises(InputError, match="SIZING_BACKEND.*'cuda'"):
+        kernels.backend()
