@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import time
+import tracemalloc
 from dataclasses import replace
 from pathlib import Path
 
@@ -67,6 +69,8 @@ def main(argv=None):
     ap.add_argument("--ivp-candidates", type=int, default=3)
     ap.add_argument("--backends", default="numba,numpy")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--memory-steps", default="300,3000",
+                    help="run lengths at which to trace the peak memory of one run at the largest batch")
     args = ap.parse_args(argv)
     batches = [int(b) for b in args.batches.split(",")]
     backends = args.backends.split(",")
@@ -102,7 +106,19 @@ def main(argv=None):
     print(f"{'experiment':<16} {'method':<18} {'batch':>7} {'cand-steps/s':>14} {'vs solve_ivp':>13}")
     for kind, method, n, rate, speed in rows:
         print(f"{kind:<16} {method:<18} {n:>7d} {rate:>14.3g} {speed:>12.0f}x")
-    print(f"load average {os.getloadavg()[0]:.2f} at the end")
+    n = max(batches)
+    p = perturbed_batch(n)
+    c = design_controller(p)
+    for kind in ("force-response", "swing"):
+        for steps in (int(v) for v in args.memory_steps.split(",")):
+            tracemalloc.start()
+            run(p, c, kind, steps)
+            peak = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+            print(f"memory: {kind} batch {n}, {steps} steps: traced peak {peak / 2**20:.0f} MiB "
+                  f"({peak / n / steps:.1f} B per candidate-step)")
+    print(f"load average {os.getloadavg()[0]:.2f} at the end; peak resident memory of this process "
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB (no traces kept)")
     return rows
 
 

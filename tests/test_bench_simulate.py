@@ -85,6 +85,39 @@ def test_thermal_blocks_equal_motor_winding_temperature(p1):
     np.testing.assert_allclose(winding_temperature_blocks(m, i**2, w, dt), ref, rtol=1e-10)
 
 
+def test_peak_winding_temperature_streams_the_block_model(p1):
+    # the on-the-fly thermal metric equals the block model applied to the recorded current
+    # and speed (10-sample blocks, the last one partial)
+    p = p1.take([0, 0])
+    c = design_controller(p)
+    ref, _ = _chirp(p)
+    steps = 405
+    r = simulate(p, c, lambda k: 3.0 * ref(k), steps, locked=True, controller="full", record=("i", "omega_m"))
+    edges = np.arange(0, steps, 10)
+    i2 = np.add.reduceat(r.traces["i"] ** 2, edges, axis=0)
+    w = np.add.reduceat(np.abs(r.traces["omega_m"]), edges, axis=0)
+    counts = np.diff(np.append(edges, steps))[:, None]
+    T_w = winding_temperature_blocks(p.motor, i2 / counts, w / counts, counts[:, 0] * 1e-3)
+    np.testing.assert_allclose(r.metrics["peak_winding_temperature"], T_w.max(axis=0), rtol=1e-12)
+    assert (r.metrics["peak_winding_temperature"] > 25.0).all()
+
+
+def test_memory_does_not_grow_with_run_length(p1):
+    # metrics are reduced on the fly: a 10x longer run allocates no more (traced by tracemalloc)
+    import tracemalloc
+    p = p1.take(np.zeros(400, dtype=int))
+    c = design_controller(p)
+    theta_a = p.theta_c - 0.5 * ex.SWING_ANGLE
+    ref = ex.swing_reference(theta_a, ex.SWING_ANGLE, np.full(p.n, 0.3), 1e-3)
+    peaks = []
+    for steps in (150, 1500):
+        tracemalloc.start()
+        simulate(p, c, ref, steps, locked=False, controller="position", theta0=theta_a)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    assert peaks[1] < 1.1 * peaks[0] + 65536, peaks
+
+
 def test_verify_pipeline_returns_arrays_with_ok_and_reason(p1):
     p = p1.take([0, 0])
     p = replace(p, k_s=np.array([p1.k_s[0], 0.5 * p1.k_s[0]]), k=np.array([p1.k[0], 0.5 * p1.k[0]]))

@@ -296,8 +296,17 @@ def free_crossover(plant, Kp, Kd, w_d, T, w_lo=1.0, w_hi=3000.0, n_grid=400):
     ``A11 = m_k s^2 + b_eff s + k``, ``A12 = m_s L s^2 + b_b L s``,
     ``A22 = (J_arm + (m_o + m_s) L^2) s^2 + (b_b L^2 + B_a) s``. The loop gain is
     ``k N_bs eta k_t (Kp + Kd D(s)) e^(-1.5 s T) x/F``; returned is the highest
-    frequency on a log grid where |L| crosses 1 (vectorised over candidates).
+    frequency on a log grid where |L| crosses 1 (vectorised over candidates, in
+    slices of 2048 so that the (n_grid, n) complex temporaries stay small).
     """
+    n = plant.n
+    if n > 2048:
+        out = np.empty(n)
+        Kp, Kd, w_d = (np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in (Kp, Kd, w_d))
+        for j0 in range(0, n, 2048):
+            j = np.arange(j0, min(j0 + 2048, n))
+            out[j] = free_crossover(plant.take(j), Kp[j], Kd[j], w_d[j], T, w_lo, w_hi, n_grid)
+        return out
     from sizing.components import linkage as lk
     w = np.geomspace(w_lo, w_hi, n_grid)[:, None]
     s = 1j * w

@@ -198,9 +198,9 @@ def simulate(plant, ctrl, reference, n_steps, *, locked, controller="full", thet
     m["max_theta"] = np.full(n, -np.inf)
     m["min_theta"] = np.full(n, np.inf)
     first = {k: np.full(n, np.inf) for k in LIMITS}
-    nb = int(np.ceil(n_steps / thermal_block))
-    i2_blocks = np.zeros((nb, n))
-    w_blocks = np.zeros((nb, n))
+    thermal = WindingThermal(p.motor, n)
+    i2_block = np.zeros(n)  # sums over the current thermal block
+    w_block = np.zeros(n)
     F_lim_screw = p.C0a
     F_spring_lim = p.F_spring_max * (1 + 1e-9)
     I_sat = p.I_max * (1 + 1e-9)
@@ -272,9 +272,13 @@ def simulate(plant, ctrl, reference, n_steps, *, locked, controller="full", thet
         _first(first["screw_speed"], w_abs > omega_dn, t)
         _first(first["spring"], Fs_abs > F_spring_lim, t)
         _first(first["screw_load"], Fo_abs > F_lim_screw, t)
-        b = k // thermal_block
-        i2_blocks[b] += i * i
-        w_blocks[b] += w_abs
+        i2_block += i * i
+        w_block += w_abs
+        if (k + 1) % thermal_block == 0 or k + 1 == n_steps:
+            count = (k % thermal_block) + 1
+            thermal.step(i2_block / count, w_block / count, count * T)
+            i2_block[:] = 0.0
+            w_block[:] = 0.0
         if traces is not None:
             values = {"ref": ref, "F_d": F_d, "F_k": F_k, "F_s": sig["F_s"], "F_o": sig["F_o"],
                       "F_o_est": force.F_o_est, "x": y[0], "theta": y[2], "theta_dot": y[3],
@@ -310,9 +314,7 @@ def simulate(plant, ctrl, reference, n_steps, *, locked, controller="full", thet
         dft.flush()
 
     # --- thermal (winding temperature from block RMS current) ---
-    counts = np.minimum(thermal_block, n_steps - thermal_block * np.arange(nb))[:, None]
-    T_w = winding_temperature_blocks(p.motor, i2_blocks / counts, w_blocks / counts, counts[:, 0] * T)
-    m["peak_winding_temperature"] = T_w.max(axis=0)
+    m["peak_winding_temperature"] = thermal.peak
     m["rms_tracking_error"] = np.sqrt(m.pop("sq_tracking_error") / n_steps)
     for name in LIMITS:
         m[f"t_first_{name}"] = first[name]
@@ -346,14 +348,44 @@ def _expm2_affine(a11, a12, a21, a22, b1, b2, dt):
     return E11, E12, E21, E22, f1, f2
 
 
-def winding_temperature_blocks(motor, i2, omega, dt, T_amb=25.0):
-    """Peak-tracking winding temperature over blocks of constant mean-square current [°C].
+class WindingThermal:
+    """Winding temperature of a batch stepped block by block (memory O(n), on the fly).
 
     The two-node network of :func:`sizing.components.motor.winding_temperature`
-    (same coefficients, from its ``thermal_step_matrices``), stepped exactly in closed form
-    (2x2 matrix exponential by Sylvester's formula) instead of ``scipy.linalg.expm``
-    per block and candidate, which is what makes it affordable for 10^4 candidates.
-    tests/test_bench_simulate.py checks it against ``motor.winding_temperature``.
+    (same coefficients, from its ``thermal_step_matrices``), each block of constant
+    mean-square current stepped exactly in closed form (2x2 matrix exponential by
+    Sylvester's formula) instead of ``scipy.linalg.expm`` per block and candidate,
+    which is what makes it affordable for 10^4 candidates.
+
+    Parameters
+    ----------
+    motor : MotorParams (fields arrays (n,))
+    n : int
+    T_amb : float
+        Ambient temperature [°C].
+    """
+
+    def __init__(self, motor, n, T_amb=25.0):
+        self.motor, self.T_amb = motor, T_amb
+        self.theta1 = np.zeros(n)  # winding rise over ambient [K]
+        self.theta2 = np.zeros(n)  # housing rise [K]
+        self.peak = np.full(n, float(T_amb))
+
+    def step(self, i2, omega, dt):
+        """Advance by a block of ``dt`` [s] at mean-square current ``i2`` [A²] and mean |speed|
+        ``omega`` [rad/s] (arrays (n,)); returns the winding temperature at its end [°C]."""
+        M = motor_mod.thermal_step_matrices(self.motor, i2, omega, self.T_amb, np.ones_like(i2))
+        E11, E12, E21, E22, f1, f2 = _expm2_affine(M[..., 0, 0], M[..., 0, 1], M[..., 1, 0], M[..., 1, 1],
+                                                   M[..., 0, 2], M[..., 1, 2], dt)
+        self.theta1, self.theta2 = (E11 * self.theta1 + E12 * self.theta2 + f1,
+                                    E21 * self.theta1 + E22 * self.theta2 + f2)
+        T_w = self.theta1 + self.T_amb
+        np.maximum(self.peak, T_w, out=self.peak)
+        return T_w
+
+
+def winding_temperature_blocks(motor, i2, omega, dt, T_amb=25.0):
+    """Winding temperature over blocks of constant mean-square current [°C] (:class:`WindingThermal`).
 
     Parameters
     ----------
@@ -367,18 +399,11 @@ def winding_temperature_blocks(motor, i2, omega, dt, T_amb=25.0):
     array (nb + 1, n) winding temperature at the block edges [°C]
     """
     nb, n = i2.shape
-    theta1 = np.zeros(n)
-    theta2 = np.zeros(n)
+    thermal = WindingThermal(motor, n, T_amb)
     out = np.empty((nb + 1, n))
     out[0] = T_amb
-    M = motor_mod.thermal_step_matrices(motor, i2, omega, T_amb, np.ones_like(i2))
-    a11, a12, b1 = M[..., 0, 0], M[..., 0, 1], M[..., 0, 2]
-    a21, a22, b2 = M[..., 1, 0], M[..., 1, 1], M[..., 1, 2]
-    E11, E12, E21, E22, f1, f2 = _expm2_affine(a11, a12, a21, a22, b1, b2, np.asarray(dt)[:, None])
     for k in range(nb):
-        theta1, theta2 = (E11[k] * theta1 + E12[k] * theta2 + f1[k],
-                          E21[k] * theta1 + E22[k] * theta2 + f2[k])
-        out[k + 1] = theta1 + T_amb
+        out[k + 1] = thermal.step(i2[k], omega[k], float(np.asarray(dt)[k]))
     return out
 
 
