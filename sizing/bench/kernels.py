@@ -174,11 +174,13 @@ if numba is not None:
 
     @njit(cache=True, error_model="numpy")
     def _free_accel(C, j, x, xd, ct, st, thd, i_cmd):
-        """(x'', theta'') of the free arm (PlantModel.rhs_free) at cos/sin of theta."""
+        """(x'', theta'') of the free arm (PlantModel.rhs_free) at cos/sin of theta, with the
+        moment arm L, dL/dtheta, the current i and the drive force minus screw damping Ft."""
         L, dL = _arm(C, j, ct, st)
         sd = L * thd + xd
         omega = C[N_BS, j] * sd
-        Ft = _transmission(C, j, _current(C, j, i_cmd, omega), omega) - C[B_B, j] * sd
+        i = _current(C, j, i_cmd, omega)
+        Ft = _transmission(C, j, i, omega) - C[B_B, j] * sd
         thd2 = thd * thd
         m_s, m_os, M11_ = C[M_S, j], C[M_OS, j], C[M11, j]
         M12 = m_s * L
@@ -187,14 +189,16 @@ if numba is not None:
         grav = -C[MGL, j] * (ct * C[COS_PHI, j] - st * C[SIN_PHI, j])
         R2 = L * Ft - C[B_A, j] * thd + grav - m_os * L * dL * thd2
         inv_det = 1.0 / (M11_ * M22 - M12 * M12)
-        return (M22 * R1 - M12 * R2) * inv_det, (M11_ * R2 - M12 * R1) * inv_det
+        return (M22 * R1 - M12 * R2) * inv_det, (M11_ * R2 - M12 * R1) * inv_det, L, dL, i, Ft
 
     @njit(cache=True, error_model="numpy")
     def _locked_accel(C, j, x, xd, i_cmd):
-        """x'' with the output locked (PlantModel.rhs_locked)."""
+        """x'' with the output locked (PlantModel.rhs_locked), with the current i and the
+        transmission force F."""
         omega = C[N_BS, j] * xd
-        F = _transmission(C, j, _current(C, j, i_cmd, omega), omega)
-        return (F - _spring_force(C, j, x) - C[B_LOCK, j] * xd) * C[INV_M11, j]
+        i = _current(C, j, i_cmd, omega)
+        F = _transmission(C, j, i, omega)
+        return (F - _spring_force(C, j, x) - C[B_LOCK, j] * xd) * C[INV_M11, j], i, F
 
     @njit(cache=True, error_model="numpy")
     def _rk4_block(y, i_cmd, alive, h, substeps, C, locked, j0, m):
@@ -225,10 +229,10 @@ if numba is not None:
                     else:
                         x, xd, dth, thd = sx[0, q], sx[1, q], sx[2, q], sx[3, q]
                     if locked:
-                        xdd, thdd = _locked_accel(C, j, x, xd, i_cmd[j]), 0.0
+                        xdd, thdd = _locked_accel(C, j, x, xd, i_cmd[j])[0], 0.0
                     else:
                         ct, st = _rotate(c0[q], s0[q], dth) if stage > 0 else (c0[q], s0[q])
-                        xdd, thdd = _free_accel(C, j, x, xd, ct, st, thd, i_cmd[j])
+                        xdd, thdd = _free_accel(C, j, x, xd, ct, st, thd, i_cmd[j])[:2]
                     if stage == 0:
                         acc[0, q], acc[1, q], acc[2, q], acc[3, q] = xd, xdd, thd, thdd
                     else:
@@ -261,16 +265,14 @@ if numba is not None:
             x, xd, th, thd = y[0, j], y[1, j], y[2, j], y[3, j]
             if locked:
                 L, thd, sd = 0.0, 0.0, xd
-                sdd = _locked_accel(C, j, x, xd, i_cmd[j])
+                sdd, i, F = _locked_accel(C, j, x, xd, i_cmd[j])
+                Ft = F - C[B_B, j] * sd
             else:
-                ct, st = math.cos(th), math.sin(th)
-                L, dL = _arm(C, j, ct, st)
-                xdd, thdd = _free_accel(C, j, x, xd, ct, st, thd, i_cmd[j])
+                xdd, thdd, L, dL, i, Ft = _free_accel(C, j, x, xd, math.cos(th), math.sin(th), thd, i_cmd[j])
                 sd = L * thd + xd
                 sdd = L * thdd + dL * thd * thd + xdd
             omega = C[N_BS, j] * sd
-            i = _current(C, j, i_cmd[j], omega)
-            F_o = _transmission(C, j, i, omega) - C[B_B, j] * sd - C[M_S, j] * sdd
+            F_o = Ft - C[M_S, j] * sdd
             out[0, j] = omega
             out[1, j] = i
             out[2, j] = abs(C[R_W, j] * i + C[K_T, j] * omega) / C[M_V, j]
