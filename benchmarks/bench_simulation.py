@@ -38,10 +38,16 @@ from sizing.design import load_design, plant_parameters
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def perturbed_batch(n, seed=0):
-    """n UT-SEA-like candidates: spring, sprung mass, rotor inertia, damping, arm inertia +-20 %."""
+def perturbed_batch(n, seed=0, delay=float("nan")):
+    """n UT-SEA-like candidates: spring, sprung mass, rotor inertia, damping, arm inertia +-20 %.
+
+    ``delay``: the computation delay [s]; default nan = one period, the timing every study
+    candidate has (a shorter delay, as the UT-SEA design file's 0.6 ms, integrates each period
+    in two parts and costs about twice the plant's arithmetic: ``--delay``).
+    """
     base = plant_parameters(load_design(ROOT / "studies" / "ut_sea.toml"))
     p = base.take(np.zeros(n, dtype=int))
+    p = replace(p, delay=np.full(n, delay))
     rng = np.random.default_rng(seed)
 
     def f():
@@ -69,6 +75,8 @@ def main(argv=None):
     ap.add_argument("--ivp-candidates", type=int, default=3)
     ap.add_argument("--backends", default="numba,numpy")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--delay", type=float, default=float("nan"),
+                    help="computation delay [s] of the candidates (default one period, as a study's)")
     ap.add_argument("--memory-steps", default="300,3000",
                     help="run lengths at which to trace the peak memory of one run at the largest batch")
     args = ap.parse_args(argv)
@@ -80,7 +88,7 @@ def main(argv=None):
     rows = []
     for kind in ("force-response", "swing"):
         # per-candidate solve_ivp loop, measured on a few candidates
-        p = perturbed_batch(args.ivp_candidates, seed=1)
+        p = perturbed_batch(args.ivp_candidates, seed=1, delay=args.delay)
         c = design_controller(p)
         run(p.take([0]), c.take([0]), kind, 2, integrator=SolveIvpIntegrator("RK45", rtol=1e-6))  # warm-up
         t0 = time.perf_counter()
@@ -91,7 +99,7 @@ def main(argv=None):
         for backend in backends:
             os.environ[kernels.BACKEND_ENV] = backend
             for n in batches:
-                p = perturbed_batch(n)
+                p = perturbed_batch(n, delay=args.delay)
                 c = design_controller(p)
                 run(p, c, kind, 5)  # warm-up (and numba compilation or cache load)
                 best = np.inf
@@ -107,7 +115,7 @@ def main(argv=None):
     for kind, method, n, rate, speed in rows:
         print(f"{kind:<16} {method:<18} {n:>7d} {rate:>14.3g} {speed:>12.0f}x")
     n = max(batches)
-    p = perturbed_batch(n)
+    p = perturbed_batch(n, delay=args.delay)
     c = design_controller(p)
     for kind in ("force-response", "swing"):
         for steps in (int(v) for v in args.memory_steps.split(",")):

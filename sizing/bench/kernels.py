@@ -68,9 +68,11 @@ EXT_NONE, EXT_TORQUE, EXT_ACCEL = 0, 1, 2
 #: Candidates per parallel work item (a block's scratch stays in the core's cache).
 BLOCK = 512
 
-#: Smallest batch spread over threads: below it the serial kernel is as fast, and it never
-#: waits for a second core the machine may be slow to give.
-PARALLEL_MIN = 4 * BLOCK
+#: Smallest batch spread over threads (above one block, each thread gets whole blocks).
+#: Measured on 2 cores, 2026-12-15, verification of 1000 designs: 37-45 designs/s threaded
+#: against 25-32 serial (load 1.0-1.6); it was 4 blocks while the controllers were NumPy,
+#: whose per-sample work left a second core little to do.
+PARALLEL_MIN = BLOCK
 
 #: Increments above this use cos/sin instead of the Taylor series [rad].
 SMALL_ANGLE = 0.05
