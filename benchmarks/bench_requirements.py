@@ -16,30 +16,18 @@ import argparse
 import math
 import os
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 import sizing.bench as bench
 from sizing.bench import duty, experiments as ex
-from sizing.design import Requirements, load_design, plant_parameters
+from sizing.design import Requirements
 from sizing.study import load_study, verify as ver
 
+from bench_simulation import perturbed_batch  # the same UT-SEA-like batch, at a study's timing
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def perturbed_batch(n, seed=0):
-    """n UT-SEA-like candidates: spring, sprung mass, rotor inertia, damping, arm inertia +-20 %."""
-    base = plant_parameters(load_design(ROOT / "studies" / "ut_sea.toml"))
-    p = base.take(np.zeros(n, dtype=int))
-    rng = np.random.default_rng(seed)
-
-    def f():
-        return rng.uniform(0.8, 1.2, n)
-    ks = p.k_s * f()
-    return replace(p, k_s=ks, k=2 * ks, F_spring_max=p.F_spring_max * ks / p.k_s, m_x=p.m_x * f(),
-                   m_s=p.m_s * f(), b_k=p.b_k * f(), J_arm=p.J_arm * f())
 
 
 def best_of(fn, repeat):

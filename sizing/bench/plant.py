@@ -437,13 +437,12 @@ class PlantModel:
         out[1] = F
         return out
 
-    def rhs_free(self, y, i_cmd, out, tau_ext=None):
-        """Derivative of [x, x', theta, theta'] with the arm free (writes ``out``).
-
-        ``tau_ext`` : array (n,) or None, external torque on the joint [N·m].
-        """
+    def _arm_and_drive(self, y, i_cmd):
+        """cos and sin of the joint angle, moment arm L [m], dL/dtheta [m/rad] and the drive's
+        force on the screw less the drivetrain damping, ``F_tr - b_b s'`` [N], of a free or
+        driven arm (state [x, x', theta, theta'])."""
         p = self.p
-        x, xd, th, thd = y[0], y[1], y[2], y[3]
+        xd, th, thd = y[1], y[2], y[3]
         ct = np.cos(th)
         # theta stays in (0, pi) (the linkage folds otherwise and the run is stopped), so
         # sin = +sqrt(1 - cos^2): cheaper than a second transcendental call
@@ -457,6 +456,16 @@ class PlantModel:
         omega = p.N_tr * sd
         Ft = self.transmission_force(self.current(i_cmd, omega), omega)
         Ft -= p.b_b * sd
+        return ct, st, L, dL, Ft
+
+    def rhs_free(self, y, i_cmd, out, tau_ext=None):
+        """Derivative of [x, x', theta, theta'] with the arm free (writes ``out``).
+
+        ``tau_ext`` : array (n,) or None, external torque on the joint [N·m].
+        """
+        p = self.p
+        x, xd, thd = y[0], y[1], y[3]
+        ct, st, L, dL, Ft = self._arm_and_drive(y, i_cmd)
         thd2 = thd * thd
         M12 = p.m_s * L
         M22 = p.J_arm + self.m_os * L * L
@@ -481,18 +490,8 @@ class PlantModel:
         equation gives ``x'' = (F - b_b s' - F_s(x) - b_k x' - m_s (L' theta'² + L alpha)) / (m_x + m_s)``.
         """
         p = self.p
-        x, xd, th, thd = y[0], y[1], y[2], y[3]
-        ct = np.cos(th)
-        st = 1.0 - ct * ct
-        np.maximum(st, 0.0, out=st)
-        np.sqrt(st, out=st)
-        r = np.sqrt(self.b2c2 - self.two_bc * ct)
-        L = self.bc * st / r
-        dL = (self.bc * ct - L * L) / r
-        sd = L * thd + xd
-        omega = p.N_tr * sd
-        Ft = self.transmission_force(self.current(i_cmd, omega), omega)
-        Ft -= p.b_b * sd
+        x, xd, thd = y[0], y[1], y[3]
+        _, _, L, dL, Ft = self._arm_and_drive(y, i_cmd)
         R1 = Ft - self.spring_force(x) - p.b_k * xd - p.m_s * (dL * thd * thd + L * alpha)
         out[0] = xd
         out[1] = R1 * self.inv_M11
