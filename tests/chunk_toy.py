@@ -83,6 +83,44 @@ def heavy(chunk):
                          "reason": pd.Series(np.where(finite, None, "diverged"), dtype=object)})
 
 
+LIGHT_REASONS = ["screen: ripple;torque_speed", "screen: torque_speed", "screen: missing_data;peak_torque", None,
+                 "optimise: gp:current[0,bot]+screw_dn", "optimise: exact:torque_speed",
+                 "verify: bench: large-signal: bandwidth; 14.3 Hz < 15 Hz at 17.5 N·m", "verify: not run", ""]
+
+
+def light_rows(chunk):
+    """Rows with the columns a study's ranking and summary read (sizing.study.table.LIGHT_COLUMNS):
+    two objectives, every stage, some null reasons; every third chunk is screen rows only, and
+    two unregistered screen names (``zeta`` in chunk 0, ``alpha`` in chunk 1) appear once each
+    (a tie in the counts, which keep the order of first appearance)."""
+    rng = np.random.default_rng([3, chunk.index])
+    i = np.arange(chunk.start, chunk.stop)
+    n = i.size
+    pick = rng.integers(0, 4 if chunk.index % 3 == 1 else len(LIGHT_REASONS), n)
+    reason = [LIGHT_REASONS[k] for k in pick]
+    if chunk.index in (0, 1) and n:
+        reason[0] = "screen: zeta" if chunk.index == 0 else "screen: alpha"
+    stage = ["screen" if r is None else {"screen": "screen", "optimise": "optimise", "verify": "verify"}.get(
+        r.partition(":")[0], "feasible") for r in reason]
+    past = np.array([s != "screen" for s in stage])
+    mass = rng.uniform(0.5, 3.0, n)
+    return pd.DataFrame({
+        "combination": (i // 2).astype(np.int64),
+        "objective": np.where(i % 2 == 0, "min_mass", "max_continuous_torque"),
+        "stage": stage, "reason": pd.Series(reason, dtype=object),
+        "verified": pd.Series([bool(s in ("verify", "feasible")) if p else None for s, p in zip(stage, past)],
+                              dtype=object),
+        "gp_gap": np.where(past, rng.uniform(0, 0.01, n), np.nan),
+        "mass_kg": np.where(past, mass, np.nan),
+        "continuous_joint_torque_Nm": np.where(past, rng.uniform(5, 20, n), np.nan),
+        "power_to_weight_W_per_kg": np.where(past, rng.uniform(50, 300, n), np.nan),
+        "belt_ratio": np.where(past, rng.uniform(1, 6, n), np.nan),
+        "linkage_b_m": np.where(past, rng.uniform(0.015, 0.04, n), np.nan),
+        "linkage_c_m": np.where(past, rng.uniform(0.08, 0.16, n), np.nan),
+        "spring_stiffness_N_per_m": np.where(past, rng.uniform(1e5, 6e5, n), np.nan),
+    })
+
+
 def main(argv=None):
     """``python tests/chunk_toy.py OUT --n N --chunk C --workers W --delay S [--assemble]``."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))

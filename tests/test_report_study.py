@@ -59,6 +59,24 @@ def test_funnel_counts_follow_the_candidate_table(study_dir):
     assert "ripple" in stages[1][3]                # the main screening reason is named
 
 
+def test_the_report_reads_the_screened_out_rows_batch_by_batch_with_the_same_result(study_dir):
+    """The report holds only the rows past the screen and a digest of every row, read a few rows
+    at a time: the funnel and the design space are those of the whole table, orders included."""
+    path = study_dir / "candidates.parquet"
+    full = pd.read_parquet(path)
+    past, _, digest = srep.load_results(study_dir)
+    assert len(past) == int((full["stage"] != "screen").sum()) < len(full)
+    small = srep.read_digest(path, batch_rows=7)  # many batches: the counts and orders merge across them
+    whole = srep.TableDigest.of(full)
+    for d in (digest, small):
+        assert srep.funnel_stages(past, "min_mass", d) == srep.funnel_stages(full, "min_mass")
+        assert d.n_first == whole.n_first == len(full[full["objective"] == full["objective"].iloc[0]])
+        assert {k: list(v) for k, v in d.axis_values.items()} == \
+            {c: list(dict.fromkeys(full.loc[full["objective"] == "min_mass", c].astype(str)))
+             for c, _ in srep.AXIS_COLUMNS if c in full}
+        assert list(d.screen_labels("min_mass").items()) == list(whole.screen_labels("min_mass").items())
+
+
 def test_front_mask_keeps_only_non_dominated():
     mass = np.array([1.0, 2.0, 1.5, 3.0])
     torque = np.array([10.0, 20.0, 9.0, 20.0])

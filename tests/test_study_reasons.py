@@ -248,3 +248,38 @@ def test_progress_bars_show_only_when_asked(tmp_path, capsys):
     run_study(SMALL, out_dir=tmp_path / "shown", overrides=fast, progress=True)
     err = capsys.readouterr().err
     assert "chunks" in err and "candidates each" in err
+
+
+# --------------------------------------------------------------------------- a whole table, part by part
+def test_the_light_table_of_the_parts_gives_what_the_whole_table_gives(tmp_path):
+    """Ranking and summary read only the rows past the screen (and a tally of the screen's
+    reasons), one part at a time: the same counts, in the same order, and the same Pareto and
+    rank columns, bytes included, as reading every row."""
+    import pyarrow as pa
+
+    import chunk_toy
+    from sizing.study import chunks
+    from sizing.study.table import LIGHT_COLUMNS, read_columns, read_light, whole_table_columns
+
+    out = tmp_path / "t"
+    chunks.run_chunks(chunk_toy.light_rows, chunks.plan_chunks(900, 100), out, context={}, run_id={"t": 1})
+    full = read_columns(out, LIGHT_COLUMNS)
+    light = read_light(out, LIGHT_COLUMNS, "min_mass")
+    past = full["stage"] != "screen"
+    assert light.n_rows == len(full) == 900
+    assert 0 < len(light.rows) == int(past.sum()) < 900 // 2  # every third part has no row past the screen
+    assert list(light.rows["_row"]) == list(np.flatnonzero(past))
+    pd.testing.assert_frame_equal(light.rows.drop(columns="_row"), full[past].reset_index(drop=True),
+                                  check_dtype=False)
+    assert int(light.screen_reasons.sum()) == int(((full["objective"] == "min_mass") & ~past).sum())
+    whole, parted = summary_mod.screen_counts(full, "min_mass"), summary_mod.screen_counts(light, "min_mass")
+    assert list(parted.items()) == list(whole.items())
+    assert list(whole)[-2:] == ["zeta", "alpha"]  # the tie keeps the order of first appearance
+
+    objectives = ["min_mass", "max_continuous_torque"]
+    expected = pa.Table.from_pandas(whole_table_columns(full, objectives), preserve_index=False)
+    columns = whole_table_columns(light, objectives)
+    assert columns.slice(0, 900).equals(expected.replace_schema_metadata(None))
+    assert pa.concat_tables([columns.slice(o, n) for o, n in ((0, 7), (7, 393), (400, 500))]).equals(
+        columns.slice(0, 900))
+    assert expected.column("pareto").to_numpy().any() and expected.column("rank").null_count < 900

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -77,14 +78,104 @@ CLOSED_LOOP_SHEET = (
 )
 
 
+#: Part columns listed in the report's design-space table: (column, label).
+AXIS_COLUMNS = (("motor", "motors"), ("bus_voltage_V", "bus voltages [V]"), ("drive", "drives"),
+                ("pwm_frequency_Hz", "PWM frequencies [Hz]"), ("inductor", "inductors"),
+                ("screw", "ball screws"), ("spring", "springs"), ("arrangement", "arrangements"))
+
+
+@dataclass
+class TableDigest:
+    """What the report reads of *every* row of a candidate table, gathered batch by batch (a
+    whole-catalog table has 10^7-10^8 rows; the report holds only the rows past the screen).
+
+    ``first_objective``: the first row's objective; ``n_first``: its rows; ``axis_values``: per
+    part column, the distinct values (as text) among them in order of first appearance;
+    ``n_objective`` / ``screen_reasons``: per objective, its rows, and reason text -> its rows the
+    screen rejected, in order of first appearance.
+    """
+
+    first_objective: object = None
+    n_first: int = 0
+    axis_values: dict = field(default_factory=dict)
+    n_objective: dict = field(default_factory=dict)
+    screen_reasons: dict = field(default_factory=dict)
+
+    def add(self, batch):
+        """Take in a batch of rows (a pyarrow table or record batch, in table order)."""
+        import pyarrow as pa
+        import pyarrow.compute as pc
+        t = pa.Table.from_batches([batch]) if isinstance(batch, pa.RecordBatch) else batch
+        names = t.schema.names
+        has_obj = "objective" in names
+        if self.first_objective is None and t.num_rows:
+            self.first_objective = t.column("objective")[0].as_py() if has_obj else ""
+        first = t.filter(pc.equal(t.column("objective"), self.first_objective)) if has_obj else t
+        self.n_first += first.num_rows
+        for col, _ in AXIS_COLUMNS:
+            if col in names:  # distinct values in order of first appearance, as text the way pandas writes them
+                seen = self.axis_values.setdefault(col, {})
+                seen.update(dict.fromkeys(pd.Series(pc.unique(first.column(col)).to_pandas()).astype(str)))
+        objectives = pc.unique(t.column("objective")).to_pylist() if has_obj else [""]
+        screen = pc.fill_null(pc.equal(t.column("stage"), "screen"), False)
+        for obj in objectives:
+            mine = pc.fill_null(pc.equal(t.column("objective"), obj), False) if has_obj else None
+            rows = t.num_rows if mine is None else pc.sum(mine).as_py() or 0
+            self.n_objective[obj] = self.n_objective.get(obj, 0) + int(rows)
+            tally = self.screen_reasons.setdefault(obj, {})
+            if "reason" not in names:
+                continue
+            sel = screen if mine is None else pc.and_(screen, mine)
+            counts = pc.value_counts(t.column("reason").filter(sel))
+            for text, n in zip(counts.field("values").to_pylist(), counts.field("counts").to_pylist()):
+                text = "" if text is None else str(text)
+                tally[text] = tally.get(text, 0) + int(n)
+        return self
+
+    @classmethod
+    def of(cls, df):
+        """The digest of a whole table held as a DataFrame."""
+        import pyarrow as pa
+        cols = [c for c in ["objective", "stage", "reason", *(c for c, _ in AXIS_COLUMNS)] if c in df]
+        return cls().add(pa.Table.from_pandas(df[cols], preserve_index=False))
+
+    def n_rows(self, objective):
+        return self.n_objective.get(objective, 0) if self.n_objective else 0
+
+    def screen_labels(self, objective):
+        """Label (the first failure without its numbers) -> rows of ``objective`` the screen
+        rejected, most first (ties in order of first appearance)."""
+        from sizing.study.reasons import parse
+        labels = {}
+        for text, n in self.screen_reasons.get(objective, {}).items():
+            label = parse(text).label
+            if label != "":
+                labels[label] = labels.get(label, 0) + n
+        return pd.Series(labels, index=list(labels), dtype=np.int64).sort_values(ascending=False, kind="stable")
+
+
+def read_digest(path, batch_rows=65536):
+    """:class:`TableDigest` of a candidate table file, read ``batch_rows`` rows at a time."""
+    import pyarrow.parquet as pq
+    f = pq.ParquetFile(path)
+    cols = [c for c in ["objective", "stage", "reason", *(c for c, _ in AXIS_COLUMNS)] if c in f.schema_arrow.names]
+    digest = TableDigest()
+    for batch in f.iter_batches(batch_size=batch_rows, columns=cols):
+        digest.add(batch)
+    return digest
+
+
 def load_results(out_dir, summary=None):
-    """(candidate table, summary) of a study output folder; InputError if they are missing.
+    """(rows past the screen, summary, :class:`TableDigest` of every row) of a study output
+    folder; InputError if they are missing. The rows the screen rejected are not held: the
+    digest has what the report reads of them.
 
     An interrupted run has no ``candidates.parquet``; its ``candidates.partial.parquet``
     (written on request) is used instead and the summary is marked incomplete.
     ``summary``: the summary to use instead of ``summary.json`` (``sizing run`` passes the
     one it writes once the report is whole).
     """
+    import pyarrow.parquet as pq
     out = Path(out_dir)
     table, summary_path = out / "candidates.parquet", out / "summary.json"
     partial = out / "candidates.partial.parquet"
@@ -96,7 +187,8 @@ def load_results(out_dir, summary=None):
     summary_data = dict(summary) if summary is not None else json.loads(summary_path.read_text(encoding="utf-8"))
     if table == partial:
         summary_data["complete"] = False
-    return pd.read_parquet(table), summary_data
+    past = pq.read_table(table, filters=[("stage", "!=", "screen")]).to_pandas()
+    return past, summary_data, read_digest(table)
 
 
 def load_study_of(summary, out_dir=None):
@@ -154,24 +246,32 @@ def front_mask(x, y, sx, sy):
     return pareto_mask(np.column_stack([sx * np.asarray(x, float), sy * np.asarray(y, float)]))
 
 
-def funnel_stages(df, primary):
-    """(name, remaining, removed, reason) per stage for the primary objective's rows."""
+def funnel_stages(df, primary, digest=None):
+    """(name, remaining, removed, reason) per stage for the primary objective's rows.
+
+    ``df``: the table, or its rows past the screen with ``digest``, the :class:`TableDigest`
+    of every row (the screen's rejections are counted from it)."""
+    if digest is None:
+        digest = TableDigest.of(df)
     rows = df[df["objective"] == primary] if "objective" in df else df
     stage = rows["stage"]
     label = structured(rows)["label"]
 
-    def top(mask):
-        r = label[mask]  # the first failure without its numbers (sizing.study.reasons)
-        counts = r[r != ""].value_counts()
+    def names(counts):
         return ", ".join(f"{k} {v}" for k, v in counts.head(3).items())
 
-    n = len(rows)
+    def top(mask):
+        r = label[mask]  # the first failure without its numbers (sizing.study.reasons)
+        return names(r[r != ""].value_counts())
+
+    key = primary if "objective" in df else ""
+    n = digest.n_rows(key)
     after_screen = int((stage != "screen").sum())
     after_opt = int(stage.isin(["verify", "feasible"]).sum())
     feasible = int((stage == "feasible").sum())
     return [
         ("design space (enumerated)", n, 0, ""),
-        ("screening (analytic)", after_screen, n - after_screen, top(stage == "screen")),
+        ("screening (analytic)", after_screen, n - after_screen, names(digest.screen_labels(key))),
         ("optimisation (GP)", after_opt, after_screen - after_opt, top(stage == "optimise")),
         ("closed-loop verification", feasible, after_opt - feasible, top(stage == "verify")),
     ]
@@ -224,15 +324,12 @@ def _closed_loop_rows(r):
     return rows
 
 
-def _design_space(doc, study, df):
+def _design_space(doc, study, digest):
     doc.heading("Design space")
-    first = df[df["objective"] == df["objective"].iloc[0]] if "objective" in df else df
     rows = []
-    for col, label in (("motor", "motors"), ("bus_voltage_V", "bus voltages [V]"), ("drive", "drives"),
-                       ("pwm_frequency_Hz", "PWM frequencies [Hz]"), ("inductor", "inductors"),
-                       ("screw", "ball screws"), ("spring", "springs"), ("arrangement", "arrangements")):
-        if col in first:
-            values = list(dict.fromkeys(first[col].astype(str)))
+    for col, label in AXIS_COLUMNS:
+        if col in digest.axis_values:
+            values = list(digest.axis_values[col])
             shown = ", ".join(values[:8]) + (f", ... ({len(values)} in all)" if len(values) > 8 else "")
             rows.append((label, str(len(values)), shown))
     if study is not None:
@@ -243,13 +340,13 @@ def _design_space(doc, study, df):
         if d.spring_stiffness:
             rows.append(("sized-spring stiffness [N/mm]", "continuous",
                          f"{d.spring_stiffness[0] / 1e3:g} to {d.spring_stiffness[1] / 1e3:g}"))
-    doc.table(["axis", "choices", "values"], rows, caption=f"{len(first)} discrete combinations "
+    doc.table(["axis", "choices", "values"], rows, caption=f"{digest.n_first} discrete combinations "
               "(each optimised over the continuous variables)")
 
 
-def _funnel(doc, df, summary):
+def _funnel(doc, df, digest, summary):
     primary = summary["objectives"][0]
-    stages = funnel_stages(df, primary)
+    stages = funnel_stages(df, primary, digest)
     doc.heading("Funnel: what each stage removed, and why")
     doc.figure(figures.funnel_figure(stages), "funnel",
                f"Candidates left after each stage (objective '{primary}'); the reasons are the checks or "
@@ -536,7 +633,7 @@ def _chosen(doc, out_dir, df, summary, study, bench, settings):
 def build_study_report(out_dir, *, bench=True, quick=False, summary=None):
     """The study report as a :class:`~sizing.report.document.Document` (see the module docstring);
     ``summary`` as in :func:`load_results`."""
-    df, summary = load_results(out_dir, summary)
+    df, summary, digest = load_results(out_dir, summary)
     study = load_study_of(summary, out_dir)
     c = summary.get("counts", {})
     doc = Document(f"Sizing study '{summary.get('study')}'",
@@ -550,8 +647,8 @@ def build_study_report(out_dir, *, bench=True, quick=False, summary=None):
     doc.paragraph("All values are computed by the tool from its models; published figures appear only in the "
                   "power-to-weight comparison, in their own column with their source.", "note")
     _requirements(doc, study, summary)
-    _design_space(doc, study, df)
-    _funnel(doc, df, summary)
+    _design_space(doc, study, digest)
+    _funnel(doc, df, digest, summary)
     designs = distinct_designs(df)
     chosen = summary.get("best") or summary.get("best_unverified")
     _fronts(doc, designs, None if chosen is None else chosen.get("candidate"))

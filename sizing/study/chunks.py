@@ -846,10 +846,12 @@ def assemble(out_dir, *, schema: pa.Schema | None = None, allow_incomplete: bool
         (never to ``candidates.parquet``) instead of raising.
     metadata : dict of str, optional
         Extra key-value metadata (deterministic values only).
-    extra : pandas.DataFrame, optional
+    extra : pandas.DataFrame or table-like, optional
         Columns computed over the whole table (ranks, Pareto flags), one row per row of
-        the parts in chunk order; appended after the parts' columns. Only these columns
-        are held in memory, not the table.
+        the parts in chunk order; appended after the parts' columns. A DataFrame, or any
+        object with ``num_rows``, ``schema`` (pyarrow) and ``slice(offset, n)`` returning a
+        pyarrow table (a pyarrow table; :class:`sizing.study.table.WholeTableColumns`, which
+        holds the columns of the rows past the screen only). The table is never held.
     lock_held : bool
         The caller already holds the directory lock.
 
@@ -882,10 +884,12 @@ def _assemble(out_dir, schema, allow_incomplete, metadata, extra):
     n_rows = sum(manifest["parts"][str(i)]["rows"] for i in status.done)
     extra_table = None
     if extra is not None:
-        if len(extra) != n_rows:
-            raise ValueError(f"extra has {len(extra)} rows, the parts {n_rows}")
-        extra_table = pa.Table.from_pandas(extra.reset_index(drop=True), preserve_index=False)
-        extra_table = extra_table.replace_schema_metadata(None)
+        if isinstance(extra, pd.DataFrame):
+            extra = pa.Table.from_pandas(extra.reset_index(drop=True), preserve_index=False)
+            extra = extra.replace_schema_metadata(None)
+        if extra.num_rows != n_rows:
+            raise ValueError(f"extra has {extra.num_rows} rows, the parts {n_rows}")
+        extra_table = extra
     if schema is None:
         schemas = [pq.read_schema(p).remove_metadata() for p in paths]
         if schemas:
@@ -897,11 +901,11 @@ def _assemble(out_dir, schema, allow_incomplete, metadata, extra):
         else:
             schema = pa.schema([])
         if extra_table is not None:
-            clash = set(schema.names) & set(extra_table.column_names)
+            clash = set(schema.names) & set(extra_table.schema.names)
             if clash:
                 raise ValueError(f"extra columns {sorted(clash)} already in the parts")
             schema = pa.schema(list(schema) + list(extra_table.schema))
-    part_names = [n for n in schema.names if extra_table is None or n not in extra_table.column_names]
+    part_names = [n for n in schema.names if extra_table is None or n not in extra_table.schema.names]
     meta = {"sizing.complete": "true" if status.complete else "false",
             "sizing.identity": outdir.canonical(manifest.get("identity", {})),
             **{str(k): str(v) for k, v in (metadata or {}).items()}}
@@ -930,7 +934,7 @@ def _assemble(out_dir, schema, allow_incomplete, metadata, extra):
                 if extra_table is not None:
                     piece = extra_table.slice(offset, part.num_rows)
                     offset += part.num_rows
-                    for name in piece.column_names:
+                    for name in piece.schema.names:
                         part = part.append_column(name, piece.column(name))
                 part = part.cast(schema.remove_metadata())
                 buf.append(part)

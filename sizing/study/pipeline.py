@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,7 @@ from sizing.study.screen import screen
 from sizing.study.spec import OBJECTIVES, load_study
 # (BENCH_COLUMNS and EXACT_COLUMNS stay importable from here, where they were)
 from sizing.study.table import (BENCH_COLUMNS, EXACT_COLUMNS, JOB, LIGHT_COLUMNS, apply_verification,  # noqa: F401
-                                base_rows, design_key, empty_result, read_columns, roundtrip,
+                                base_rows, design_key, empty_result, read_columns, read_light, roundtrip,
                                 whole_table_columns)
 
 #: Largest table also written as CSV [rows].
@@ -381,8 +382,8 @@ def _stages(study, out, identity, plan, n_comb, claimed, progress, workers, sche
 
     # 5. rank over the whole table, then assemble the parts with the whole-table columns
     t = time.perf_counter()
-    light = read_columns(table_dir, LIGHT_COLUMNS)
-    primary_rows = int((light["objective"] == study.objectives[0]).sum())
+    light = read_light(table_dir, LIGHT_COLUMNS, study.objectives[0])
+    primary_rows = int((light.rows["objective"] == study.objectives[0]).sum() + light.screen_reasons.sum())
     if primary_rows != n_comb:  # never judge (or discard) a table that is not whole
         raise RuntimeError(f"{out}: the parts hold {primary_rows} rows of the {n_comb} combinations; "
                            "rerun to resume")
@@ -397,7 +398,8 @@ def _stages(study, out, identity, plan, n_comb, claimed, progress, workers, sche
     import pyarrow.parquet as pq
 
     survivors = pq.read_table(path, filters=[("stage", "in", ["verify", "feasible"])]).to_pandas()
-    light = pd.concat([light.reset_index(drop=True), extra], axis=1)
+    light = replace(light, rows=pd.concat([light.rows.drop(columns="_row").reset_index(drop=True),
+                                           extra.at_rows()], axis=1))
     summary = summary_mod.study_summary(study, n_comb, light, survivors, timing, t_start)
     status = chunks.chunk_status(out).to_dict()
     summary.update(catalog_hash=identity["catalog_hash"], chunk_status=status, **status)
@@ -412,7 +414,7 @@ def _stages(study, out, identity, plan, n_comb, claimed, progress, workers, sche
                                           "batch_size": None if vplan is None else int(vplan.chunk_size),
                                           "computed": 0 if status2 is None else int(status2.computed),
                                           "reused": 0 if status2 is None else int(status2.reused)}}
-    df = pd.read_parquet(path) if (return_table or len(light) <= CSV_MAX_ROWS) else None
+    df = pd.read_parquet(path) if (return_table or light.n_rows <= CSV_MAX_ROWS) else None
     if write_files:
         _design_files(out, study, survivors, summary)
         _write(out, df, summary, light)
@@ -587,7 +589,7 @@ def _write(out_dir, df, summary, light):
         outdir.atomic_write_bytes(out / "candidates.csv", df.to_csv(index=False).encode("utf-8"))
     elif (out / "candidates.csv").exists():
         (out / "candidates.csv").unlink()
-    plotted = light[light["stage"] != "screen"]
+    plotted = light.rows[light.rows["stage"] != "screen"]
     with outdir.temp_dir(out, "figures") as tmp:
         for name, draw in (("pareto.png", lambda p: figures.pareto_figure(
                 plotted, p, title=f"{summary['study']}: mass vs continuous torque")),

@@ -28,6 +28,7 @@ from sizing.study import checks, rank as rank_mod
 from sizing.study import reasons as rsn
 from sizing.study import verify as ver
 from sizing.study.spec import key_error
+from sizing.study.table import LightTable
 
 
 def study_value(study, key):
@@ -36,14 +37,34 @@ def study_value(study, key):
     return study.raw.get(section, {}).get(name)
 
 
+def screen_tally(table, primary):
+    """Reason text -> rows of ``primary`` rejected by the screen, in the order each text first
+    appears (``table``: every row, a DataFrame)."""
+    rows = table[(table["objective"] == primary) & (table["stage"] == "screen")]
+    reason = rows["reason"] if "reason" in rows else pd.Series([""] * len(rows), dtype=object)
+    return reason.where(reason.notna(), "").astype(str).value_counts(sort=False)
+
+
 def screen_counts(light, primary):
-    """Check name -> combinations it rejects (every screening check, then any other name met)."""
-    rows = light[(light["objective"] == primary) & (light["stage"] == "screen")]
-    names = rsn.structured(rows)["failed_checks"].explode()
-    vc = names[names.notna() & (names != "")].value_counts()
+    """Check name -> combinations it rejects (every screening check, then any other name met,
+    most frequent first). ``light``: a :class:`sizing.study.table.LightTable` or every row."""
+    tally = light.screen_reasons if isinstance(light, LightTable) else screen_tally(light, primary)
+    found = {}  # each check name once, in the order it first appears in the table
+    for text, n in tally.items():
+        for name in rsn.parse(text).checks:
+            if name:
+                found[name] = found.get(name, 0) + int(n)
+    vc = pd.Series(found, index=list(found), dtype=np.int64).sort_values(ascending=False, kind="stable")
     out = {name: int(vc.get(name, 0)) for name in checks.stage_checks("screen")}
     out.update({str(k): int(v) for k, v in vc.items() if k not in out})
     return out
+
+
+def _rows(light):
+    """(the rows past the screen or every row, rows of the whole table) of a light table or a DataFrame."""
+    if isinstance(light, LightTable):
+        return light.rows, light.n_rows
+    return light, len(light)
 
 
 def infeasible(study, light, n_comb):
@@ -53,7 +74,8 @@ def infeasible(study, light, n_comb):
     the most, and points at the study key that check answers to.
     """
     primary = study.objectives[0]
-    prim = light[light["objective"] == primary]
+    rows, _ = _rows(light)
+    prim = rows[rows["objective"] == primary]
     n_screened = int((prim["stage"] != "screen").sum())
     if n_screened == 0:
         counts = screen_counts(light, primary)
@@ -66,7 +88,7 @@ def infeasible(study, light, n_comb):
                      "need incompatible reductions)")
         return key_error(study, f"infeasible spec: no combination passes screening; check '{name}' rejects "
                          f"{counts[name]} of {n_comb}, the most{extra}", key, study_value(study, key))
-    if not light["stage"].isin(["verify", "feasible"]).any():
+    if not rows["stage"].isin(["verify", "feasible"]).any():
         opt = prim[prim["stage"] == "optimise"]
         found = rsn.structured(opt)["failed_checks"]
         sets = found.map(rsn.constraint_set)
@@ -101,11 +123,14 @@ def identity_summary(study, identity, status):
 
 
 def study_summary(study, n_comb, light, survivors, timing, t_start):
-    """The summary, from a few columns of the whole table (``light``) and the rows that
+    """The summary, from a few columns of the whole table (``light``: a
+    :class:`sizing.study.table.LightTable`, or every row as a DataFrame) and the rows that
     passed the optimiser (``survivors``, every column)."""
     from sizing.study import optimise as opt
 
     primary = study.objectives[0]
+    full = light
+    light, n_rows = _rows(light)
     stage = light["stage"]
     verified = light["verified"].fillna(False).astype(bool)
     prim = light["objective"] == primary
@@ -115,7 +140,7 @@ def study_summary(study, n_comb, light, survivors, timing, t_start):
         "combinations": int(n_comb),
         "screened_out": int(n_comb - screened),
         "screened": screened,
-        "candidates": int(len(light)),
+        "candidates": int(n_rows),
         "optimised": int(optimised.sum()),
         "verified": int(verified.sum()),
         "designs_verified": distinct_designs(light[verified]),
@@ -144,7 +169,7 @@ def study_summary(study, n_comb, light, survivors, timing, t_start):
         "study_raw": study.raw,
         "objectives": list(study.objectives),
         "counts": counts,
-        "screen_rejections": screen_counts(light, primary),
+        "screen_rejections": screen_counts(full, primary),
         "optimise_rejections": {str(k): int(v) for k, v in opt_reasons.items()},
         "verify_rejections": {str(k): int(v) for k, v in ver_reasons.head(20).items()},
         "timing_s": {k: (None if v is None else float(v)) for k, v in timing.items()},

@@ -13,6 +13,8 @@ docs/study.md, "Outputs", lists the columns.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
@@ -262,17 +264,109 @@ def read_columns(out_dir, columns):
     return pa.concat_tables(tables, promote_options="permissive").to_pandas()
 
 
+@dataclass(frozen=True)
+class LightTable:
+    """What the ranking and the summary read of a whole table, in memory that grows with the
+    rows *past the screen*, not with the combinations (a whole-catalog study has 10^7-10^8 rows,
+    nearly all rejected by the screen).
+
+    Attributes
+    ----------
+    rows : pandas.DataFrame
+        The :data:`LIGHT_COLUMNS` of the rows whose stage is not ``screen``, in table order,
+        with ``_row``, each row's position in the table (int64).
+    n_rows : int
+        Rows of the whole table.
+    screen_reasons : pandas.Series
+        Reason text -> rows of the first objective rejected by the screen, in the order each
+        text first appears in the table.
+    """
+
+    rows: pd.DataFrame
+    n_rows: int
+    screen_reasons: pd.Series
+
+
+def read_light(out_dir, columns, primary):
+    """:class:`LightTable` of a stage folder's parts, read one part at a time."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    status = chunks.chunk_status(out_dir)
+    kept, tally, offset = [], {}, 0
+    for i in status.done:
+        t = pq.read_table(chunks.part_path(out_dir, i), columns=columns).replace_schema_metadata(None)
+        screen = pc.fill_null(pc.equal(t.column("stage"), "screen"), False)
+        first = pc.fill_null(pc.equal(t.column("objective"), primary), False)
+        reason = pd.Series(t.filter(pc.and_(screen, first)).column("reason").to_pandas(), dtype=object)
+        for text, n in reason.where(reason.notna(), "").astype(str).value_counts(sort=False).items():
+            tally[text] = tally.get(text, 0) + int(n)
+        keep = pc.invert(screen)
+        position = pa.array(np.arange(offset, offset + t.num_rows, dtype=np.int64))
+        kept.append(t.append_column("_row", position).filter(keep))
+        offset += t.num_rows
+    if kept:
+        rows = pa.concat_tables(kept, promote_options="permissive").to_pandas()
+    else:
+        rows = pd.DataFrame({c: [] for c in list(columns) + ["_row"]})
+    return LightTable(rows=rows, n_rows=offset,
+                      screen_reasons=pd.Series(tally, index=list(tally), dtype=np.int64))
+
+
+@dataclass(frozen=True)
+class WholeTableColumns:
+    """``candidate``, ``pareto`` and ``rank`` of every row of a table, held for the rows past the
+    screen only (the others: ``pareto`` false, ``rank`` NaN). ``slice(offset, n)`` gives the rows
+    ``offset .. offset + n`` as a pyarrow table (:func:`sizing.study.chunks.assemble`'s ``extra``)."""
+
+    num_rows: int
+    positions: np.ndarray  # int64, ascending: the rows that may be on the front or ranked
+    pareto: np.ndarray     # bool, at ``positions``
+    rank: np.ndarray       # float, at ``positions``
+
+    @property
+    def schema(self):
+        import pyarrow as pa
+        return pa.schema([("candidate", pa.int64()), ("pareto", pa.bool_()), ("rank", pa.float64())])
+
+    def slice(self, offset, n):
+        import pyarrow as pa
+        pareto, rank = np.zeros(n, dtype=bool), np.full(n, np.nan)
+        lo, hi = np.searchsorted(self.positions, [offset, offset + n])
+        at = self.positions[lo:hi] - offset
+        pareto[at], rank[at] = self.pareto[lo:hi], self.rank[lo:hi]
+        # an unranked row's rank is null, as pyarrow makes NaN of a DataFrame
+        return pa.table({"candidate": np.arange(offset, offset + n, dtype=np.int64), "pareto": pareto,
+                         "rank": pa.array(rank, from_pandas=True)}, schema=self.schema)
+
+    def at_rows(self):
+        """The three columns at ``positions``, as a DataFrame (``candidate`` = the position)."""
+        return pd.DataFrame({"candidate": self.positions, "pareto": self.pareto, "rank": self.rank})
+
+
 def whole_table_columns(light, objectives):
     """``candidate``, ``pareto`` and ``rank`` of every row (file order), ranked over the whole table
-    with :func:`sizing.study.rank.rank` (the table itself is not reordered)."""
-    light = light.copy()
-    light["_row"] = np.arange(len(light))
-    ranked = rank_mod.rank(light, list(objectives)).sort_values("_row", kind="stable")
-    return pd.DataFrame({"candidate": np.arange(len(light), dtype=np.int64),
-                         "pareto": ranked["pareto"].to_numpy(dtype=bool),
-                         "rank": ranked["rank"].to_numpy(dtype=float)})
+    with :func:`sizing.study.rank.rank` (the table itself is not reordered).
 
+    ``light``: a :class:`LightTable` (returns :class:`WholeTableColumns`) or a DataFrame of every
+    row (returns a DataFrame). Only feasible rows are ranked or on the front, and a row past
+    the screen is the only kind that can be feasible, so both give the same columns.
+    """
+    if isinstance(light, LightTable):
+        rows = light.rows
+        positions = rows["_row"].to_numpy(dtype=np.int64)
+    else:
+        rows, positions = light, np.arange(len(light), dtype=np.int64)
+    rows = rows.drop(columns=["_row"], errors="ignore").copy()
+    rows["_row"] = np.arange(len(rows))
+    ranked = rank_mod.rank(rows, list(objectives)).sort_values("_row", kind="stable")
+    pareto, rank = ranked["pareto"].to_numpy(dtype=bool), ranked["rank"].to_numpy(dtype=float)
+    if isinstance(light, LightTable):
+        return WholeTableColumns(light.n_rows, positions, pareto, rank)
+    return pd.DataFrame({"candidate": positions, "pareto": pareto, "rank": rank})
 
 
 __all__ = ["JOB", "LIGHT_COLUMNS", "BENCH_COLUMNS", "EXACT_COLUMNS", "base_rows", "empty_result", "roundtrip",
-           "job_columns", "design_key", "apply_verification", "read_columns", "whole_table_columns"]
+           "job_columns", "design_key", "apply_verification", "read_columns", "LightTable", "read_light",
+           "WholeTableColumns", "whole_table_columns"]
