@@ -366,9 +366,11 @@ def _stages(study, out, identity, plan, n_comb, claimed, progress, workers, sche
 
     # the table's parts: each chunk's optimise-stage rows with the verification's results (here)
     t = time.perf_counter()
+    # local workers share this file system (they read the optimise stage's parts); Dask workers
+    # may not, so on a cluster this stage runs here
     _run_stage(study_chunk, plan, table_dir, resume,
-               dict(context={"study": study, "optimised": opt_dir, "verified": verified}, workers=1,
-                    scheduler=None, lock_held=True, run_id=design_id))
+               dict(context={"study": study, "optimised": opt_dir, "verified": verified},
+                    workers=workers if scheduler is None else 1, scheduler=None, lock_held=True, run_id=design_id))
     verified_parts = chunks.chunk_status(table_dir, verify=True)
     if not verified_parts.complete:
         raise RuntimeError(f"{out}: {len(verified_parts.missing)} of {verified_parts.n_chunks} chunks still "
