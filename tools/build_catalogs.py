@@ -3,7 +3,10 @@
 
 Usage (from the repository root)::
 
-    .venv/bin/python tools/build_catalogs.py [--src ../shared/data] [--out catalogs]
+    .venv/bin/python tools/build_catalogs.py --src RAW_DATA_DIR [--out catalogs]
+
+``RAW_DATA_DIR`` is the folder of raw tables the catalogs were built from (not part of the
+repository; catalogs/README.md names each table and its provenance).
 
 The raw tables are the MGDB motor files (``<src>/motors/*.csv``) and the component
 tables (``<src>/components/*.csv``), each with its provenance in a ``SOURCE.md`` and,
@@ -635,7 +638,8 @@ def build_actuators(src: Path):
 # --------------------------------------------------------------------------- main
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--src", type=Path, default=REPO.parent / "shared" / "data")
+    ap.add_argument("--src", type=Path, required=True,
+                    help="folder of the raw tables: motors/*.csv and components/*.csv (catalogs/README.md)")
     ap.add_argument("--out", type=Path, default=REPO / "catalogs")
     a = ap.parse_args(argv)
     out = a.out
