@@ -36,6 +36,7 @@ from sizing.report.comparison import add_power_to_weight
 from sizing.report.document import Document, fmt
 from sizing.report.sheet import SheetEntry, add_sheet
 from sizing.study.reasons import structured
+from sizing.study.table import tally_screen_reasons
 from sizing.units import rad_s_to_rpm
 
 #: Stages of the candidate table in pipeline order (sizing.study.rank.STAGES).
@@ -117,19 +118,13 @@ class TableDigest:
                 seen = self.axis_values.setdefault(col, {})
                 seen.update(dict.fromkeys(pd.Series(pc.unique(first.column(col)).to_pandas()).astype(str)))
         objectives = pc.unique(t.column("objective")).to_pylist() if has_obj else [""]
-        screen = pc.fill_null(pc.equal(t.column("stage"), "screen"), False)
         for obj in objectives:
             mine = pc.fill_null(pc.equal(t.column("objective"), obj), False) if has_obj else None
             rows = t.num_rows if mine is None else pc.sum(mine).as_py() or 0
             self.n_objective[obj] = self.n_objective.get(obj, 0) + int(rows)
             tally = self.screen_reasons.setdefault(obj, {})
-            if "reason" not in names:
-                continue
-            sel = screen if mine is None else pc.and_(screen, mine)
-            counts = pc.value_counts(t.column("reason").filter(sel))
-            for text, n in zip(counts.field("values").to_pylist(), counts.field("counts").to_pylist()):
-                text = "" if text is None else str(text)
-                tally[text] = tally.get(text, 0) + int(n)
+            if "reason" in names:
+                tally_screen_reasons(t, obj if has_obj else None, tally)
         return self
 
     @classmethod

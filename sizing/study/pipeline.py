@@ -364,7 +364,7 @@ def _stages(study, out, identity, plan, n_comb, claimed, progress, workers, sche
     verified = verify_designs(study, designs, results if results is not None else [])
     timing["verify_stage"] = time.perf_counter() - t
 
-    # the table's parts: each chunk's optimise-stage rows with the verification's results (here)
+    # the table's parts: each chunk's optimise-stage rows with the verification's results
     t = time.perf_counter()
     # local workers share this file system (they read the optimise stage's parts); Dask workers
     # may not, so on a cluster this stage runs here
@@ -591,7 +591,7 @@ def _write(out_dir, df, summary, light):
         outdir.atomic_write_bytes(out / "candidates.csv", df.to_csv(index=False).encode("utf-8"))
     elif (out / "candidates.csv").exists():
         (out / "candidates.csv").unlink()
-    plotted = light.rows[light.rows["stage"] != "screen"]
+    plotted = light.rows  # the rows past the screen
     with outdir.temp_dir(out, "figures") as tmp:
         for name, draw in (("pareto.png", lambda p: figures.pareto_figure(
                 plotted, p, title=f"{summary['study']}: mass vs continuous torque")),

@@ -28,7 +28,7 @@ from sizing.study import checks, rank as rank_mod
 from sizing.study import reasons as rsn
 from sizing.study import verify as ver
 from sizing.study.spec import key_error
-from sizing.study.table import LightTable
+from sizing.study.table import LightTable, tally_screen_reasons
 
 
 def study_value(study, key):
@@ -39,10 +39,13 @@ def study_value(study, key):
 
 def screen_tally(table, primary):
     """Reason text -> rows of ``primary`` rejected by the screen, in the order each text first
-    appears (``table``: every row, a DataFrame)."""
-    rows = table[(table["objective"] == primary) & (table["stage"] == "screen")]
-    reason = rows["reason"] if "reason" in rows else pd.Series([""] * len(rows), dtype=object)
-    return reason.where(reason.notna(), "").astype(str).value_counts(sort=False)
+    appears (``table``: every row, a DataFrame; :func:`sizing.study.table.tally_screen_reasons`)."""
+    import pyarrow as pa
+    cols = [c for c in ("stage", "reason", "objective") if c in table]
+    t = pa.Table.from_pandas(table[cols].reset_index(drop=True), preserve_index=False)
+    if "reason" not in cols:
+        t = t.append_column("reason", pa.nulls(t.num_rows, pa.string()))
+    return tally_screen_reasons(t, primary, {})
 
 
 def screen_counts(light, primary):

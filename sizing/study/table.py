@@ -287,6 +287,26 @@ class LightTable:
     screen_reasons: pd.Series
 
 
+def tally_screen_reasons(table, objective, into):
+    """Add to ``into`` (reason text -> rows, in the order each text first appears) the reasons of
+    the rows of ``objective`` (None: every row) that the screen rejected; a null reason counts
+    as ``""``. ``table``: a pyarrow table with ``stage``, ``reason`` (and ``objective``).
+    Returns ``into``."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    sel = pc.fill_null(pc.equal(table.column("stage"), "screen"), False)
+    if objective is not None:
+        sel = pc.and_(sel, pc.fill_null(pc.equal(table.column("objective"), objective), False))
+    reason = table.column("reason")
+    if pa.types.is_null(reason.type):
+        reason = reason.cast(pa.string())
+    counts = pc.value_counts(reason.filter(sel))
+    for text, n in zip(counts.field("values").to_pylist(), counts.field("counts").to_pylist()):
+        text = "" if text is None else str(text)
+        into[text] = into.get(text, 0) + int(n)
+    return into
+
+
 def read_light(out_dir, columns, primary):
     """:class:`LightTable` of a stage folder's parts, read one part at a time."""
     import pyarrow as pa
@@ -297,12 +317,8 @@ def read_light(out_dir, columns, primary):
     kept, tally, offset = [], {}, 0
     for i in status.done:
         t = pq.read_table(chunks.part_path(out_dir, i), columns=columns).replace_schema_metadata(None)
-        screen = pc.fill_null(pc.equal(t.column("stage"), "screen"), False)
-        first = pc.fill_null(pc.equal(t.column("objective"), primary), False)
-        reason = pd.Series(t.filter(pc.and_(screen, first)).column("reason").to_pandas(), dtype=object)
-        for text, n in reason.where(reason.notna(), "").astype(str).value_counts(sort=False).items():
-            tally[text] = tally.get(text, 0) + int(n)
-        keep = pc.invert(screen)
+        tally_screen_reasons(t, primary, tally)
+        keep = pc.invert(pc.fill_null(pc.equal(t.column("stage"), "screen"), False))
         position = pa.array(np.arange(offset, offset + t.num_rows, dtype=np.int64))
         kept.append(t.append_column("_row", position).filter(keep))
         offset += t.num_rows
@@ -368,5 +384,5 @@ def whole_table_columns(light, objectives):
 
 
 __all__ = ["JOB", "LIGHT_COLUMNS", "BENCH_COLUMNS", "EXACT_COLUMNS", "base_rows", "empty_result", "roundtrip",
-           "job_columns", "design_key", "apply_verification", "read_columns", "LightTable", "read_light",
+           "job_columns", "design_key", "apply_verification", "read_columns", "LightTable", "tally_screen_reasons", "read_light",
            "WholeTableColumns", "whole_table_columns"]
